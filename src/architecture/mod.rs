@@ -1,0 +1,35 @@
+//! Fibre architecture (§4 of the paper): from digitized fibre sets to a fitted
+//! B-spline solid whose iso-parametric u-curves are the muscle's fibres, and the
+//! measurements taken on them.
+//!
+//! - [`FibreSet`]: digitized fibres read from CSV (`layer,fibre,point,x,y,z[,region]`),
+//!   errors name the row ([`FibreSetError`]).
+//! - [`Cvsf`]: the continuous volume sampling function on `[0,1]³` that
+//!   interpolates every digitized point (construction documented there).
+//! - [`fit_fibre_set`]: samples the CVSF at the collocation parameters and solves
+//!   for the control points; [`FitResidual`] gives the fit error (RMS, max).
+//! - [`streamline`], [`fibre_length`], [`pennation`], [`sobol_seeds`],
+//!   [`measure_fibres`]: fibres as u-curves, their lengths (adaptive
+//!   Gauss–Legendre, 1e-9 relative) and pennation angles at both ends.
+//! - [`synthetic`]: an analytic pennate muscle with known answers (tests);
+//!   [`soleus`]: the synthesised human soleus behind the bundled model.
+
+mod cubic;
+mod cvsf;
+mod fibre_set;
+mod fit;
+mod measure;
+mod quadrature;
+pub mod synthetic;
+
+pub use cubic::CubicSpline3;
+pub use cvsf::{Cvsf, CvsfError, CvsfSlice, DigitisedPoint, FibreCurve, ParametricVolume};
+pub use fibre_set::{
+    Fibre, FibreSet, FibreSetError, Layer, LengthUnit, COINCIDENT_TOLERANCE, DEFAULT_REGION,
+};
+pub use quadrature::{gauss_legendre_10, integrate_adaptive};
+pub use measure::{
+    angle_to_plane, fibre_length, fibre_length_tol, measure_fibres, pennation, sobol_seeds,
+    streamline, FibreEnd, FibreMeasure, FibreSummary, MeasureError, Stats, LENGTH_REL_TOL,
+};
+pub use fit::{fit_cvsf, fit_fibre_set, fit_residual, ArchitectureFitError, FibreFit, FitResidual};

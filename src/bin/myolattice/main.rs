@@ -1,0 +1,60 @@
+//! The `myolattice` command-line tool.
+
+use clap::{Parser, Subcommand};
+
+mod curves;
+mod fit;
+mod kernel;
+mod measure;
+mod node;
+mod simulate;
+
+/// Volumetric B-spline muscle models: fit, measure, simulate, and run as a ROS 2 node.
+#[derive(Debug, Parser)]
+#[command(name = "myolattice", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Evaluate the solid and its Jacobian at (u,v,w) rows of a CSV file.
+    Eval(kernel::EvalArgs),
+    /// Print the volume of a model in m³.
+    Volume(kernel::VolumeArgs),
+    /// Export the control lattice and a sampled solid as VTK files for ParaView.
+    Export(kernel::ExportArgs),
+    /// Fit a B-spline solid to a digitized fibre set.
+    Fit(fit::FitArgs),
+    /// Measure fibre lengths and pennation angles of a model.
+    Measure(measure::MeasureArgs),
+    /// Simulate a contraction and write CSV outputs and plots.
+    Simulate(simulate::SimulateArgs),
+    /// Write the Hill-type curves in use as CSV and PNG.
+    Curves(curves::CurvesArgs),
+    /// Run the ROS 2 node.
+    Node(node::NodeArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("info")).init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Eval(a) => kernel::run_eval(a),
+        Command::Volume(a) => kernel::run_volume(a),
+        Command::Export(a) => kernel::run_export(a),
+        Command::Fit(a) => fit::run(a),
+        Command::Measure(a) => measure::run(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Curves(a) => curves::run(a),
+        Command::Node(a) => node::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

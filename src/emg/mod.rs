@@ -1,0 +1,1 @@
+//! EMG to excitation processing (under construction).

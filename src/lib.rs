@@ -1,0 +1,27 @@
+//! # myolattice
+//!
+//! Volumetric muscle models after Ng-Thow-Hing, Agur & McKee: a trivariate
+//! tensor-product B-spline solid that carries a muscle's external shape and its
+//! internal fibre architecture, simulated with Lagrangian dynamics, volume
+//! preservation and Hill-type contractile fibres.
+//!
+//! Data flows one way:
+//! [`spline`] (basis, solid, fit, volume) → [`architecture`] (fibre sets, CVSF,
+//! streamlines, measures) → [`mechanics`] (forces, Hill fibres, integrator) →
+//! adapters ([`ros`], [`shm`], [`bag`], [`export`], [`plot`]).
+//!
+//! The core (`spline`, `architecture`, `mechanics`, `model`) knows nothing of
+//! ROS or files beyond (de)serialising its own model format.
+#![warn(missing_docs)]
+
+pub mod architecture;
+pub mod bag;
+pub mod emg;
+pub mod export;
+pub mod interfaces;
+pub mod mechanics;
+pub mod model;
+pub mod plot;
+pub mod ros;
+pub mod shm;
+pub mod spline;

@@ -1,0 +1,312 @@
+//! The consuming side: receives frames and checks their layout.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
+use nalgebra::Vector3;
+
+use super::frame::{as_fibres, as_points, check_header, ShmFibre, ShmFrameHeader, ShmLayout};
+use super::frame::{ShmPoint, ShmWord};
+use super::{ShmConfig, ShmError};
+use crate::mechanics::{FibreState, MuscleState};
+
+type Svc = ipc_threadsafe::Service;
+
+/// One received frame, borrowed from shared memory (zero copy) until dropped.
+pub struct ShmFrame {
+    sample: Sample<Svc, [ShmWord], ShmFrameHeader>,
+    layout: ShmLayout,
+}
+
+impl core::fmt::Debug for ShmFrame {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("ShmFrame")
+            .field("sequence", &self.sequence())
+            .field("layout", &self.layout)
+            .finish()
+    }
+}
+
+impl ShmFrame {
+    /// The frame header.
+    pub fn header(&self) -> &ShmFrameHeader {
+        self.sample.user_header()
+    }
+
+    /// The frame's layout (checked against the header).
+    pub fn layout(&self) -> &ShmLayout {
+        &self.layout
+    }
+
+    /// Publisher sequence number.
+    pub fn sequence(&self) -> u64 {
+        self.header().sequence
+    }
+
+    /// Publisher session id (changes when the publisher restarts).
+    pub fn session_id(&self) -> u64 {
+        self.header().session_id
+    }
+
+    /// Simulation time (s).
+    pub fn time(&self) -> f64 {
+        self.header().time
+    }
+
+    /// Control points, index `i + n_u·(j + n_v·k)`.
+    pub fn control_points(&self) -> &[ShmPoint] {
+        let h = self.header();
+        let start = h.points_offset as usize;
+        as_points(&self.sample.payload()[start..start + 3 * h.n_points as usize])
+    }
+
+    /// Per-fibre states.
+    pub fn fibres(&self) -> &[ShmFibre] {
+        let h = self.header();
+        let start = h.fibres_offset as usize;
+        as_fibres(&self.sample.payload()[start..start + 7 * h.n_fibres as usize])
+    }
+
+    /// The valid joint torques (N·m).
+    pub fn joint_torques(&self) -> &[f64] {
+        let h = self.header();
+        &h.joint_torques[..h.joint_torque_count as usize]
+    }
+
+    /// Copies the frame into `state` (reusing its buffers). Kinetic/potential
+    /// energies, volumes and lengths come from the header.
+    pub fn write_state(&self, state: &mut MuscleState) {
+        let h = self.header();
+        state.step = h.step;
+        state.time = h.time;
+        state.lattice_size = h.lattice_size.map(|n| n as usize);
+        state.degrees = h.degrees.map(|n| n as usize);
+        state.control_points.clear();
+        state
+            .control_points
+            .extend(self.control_points().iter().map(Vector3::from));
+        state.fibres.clear();
+        state.fibres.extend(self.fibres().iter().map(FibreState::from));
+        state.force = Vector3::new(h.force[0], h.force[1], h.force[2]);
+        state.muscle_tendon_length = h.muscle_tendon_length;
+        state.volume = h.volume;
+        state.rest_volume = h.rest_volume;
+        state.volume_error = h.volume_error;
+        state.kinetic_energy = h.kinetic_energy;
+        state.potential_energy = h.potential_energy;
+    }
+
+    /// The frame as a new [`MuscleState`].
+    pub fn to_state(&self) -> MuscleState {
+        let mut s = MuscleState::default();
+        self.write_state(&mut s);
+        s
+    }
+}
+
+/// Receives frames from a [`super::ShmPublisher`]'s service, checking every
+/// frame's version, sizes and model hash.
+///
+/// See the [module docs](crate::shm) for an example.
+pub struct ShmSubscriber {
+    pending: Option<ShmFrame>,
+    subscriber: Subscriber<Svc, [ShmWord], ShmFrameHeader>,
+    listener: Listener<Svc>,
+    service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+        Svc,
+        [ShmWord],
+        ShmFrameHeader,
+    >,
+    _event: iceoryx2::service::port_factory::event::PortFactory<Svc>,
+    _node: Node<Svc>,
+    service_name: String,
+    expected: Option<ShmLayout>,
+    current: Option<ShmLayout>,
+}
+
+impl core::fmt::Debug for ShmSubscriber {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("ShmSubscriber")
+            .field("service", &self.service_name)
+            .field("expected", &self.expected)
+            .field("current", &self.current)
+            .finish()
+    }
+}
+
+impl ShmSubscriber {
+    /// Opens the service `config.service_name` (it must exist: the publisher
+    /// creates it) and connects a subscriber and an event listener.
+    ///
+    /// With `expected` set, frames of any other layout are rejected with
+    /// [`ShmError::LayoutMismatch`]; without it, the subscriber adopts the first
+    /// frame's layout and reports [`ShmError::LayoutChanged`] when it changes.
+    /// Only the prefix, root path and node name of `config` are used.
+    pub fn new(config: &ShmConfig, expected: Option<&ShmLayout>) -> Result<Self, ShmError> {
+        let service_name = config.service_name.clone();
+        let name = config.iceoryx_service_name()?;
+        let node = config.node("myolattice_consumer")?;
+        let svc = service_name.clone();
+        let service = node
+            .service_builder(&name)
+            .publish_subscribe::<[ShmWord]>()
+            .user_header::<ShmFrameHeader>()
+            .open()
+            .map_err(|e| match e {
+                PublishSubscribeOpenError::DoesNotExist => ShmError::ServiceNotFound {
+                    service: svc.clone(),
+                },
+                PublishSubscribeOpenError::ExceedsMaxNumberOfNodes => ShmError::TooManyConsumers {
+                    service: svc.clone(),
+                    max: 0,
+                },
+                PublishSubscribeOpenError::IncompatibleTypes
+                | PublishSubscribeOpenError::IncompatibleMessagingPattern
+                | PublishSubscribeOpenError::VersionMismatch => ShmError::IncompatibleService {
+                    service: svc.clone(),
+                    reason: format!(
+                        "{e:?}: the publisher uses another frame type or layout version"
+                    ),
+                },
+                other => ShmError::Iceoryx {
+                    service: svc.clone(),
+                    operation: "open service",
+                    reason: format!("{other:?}"),
+                },
+            })?;
+        let max = service.static_config().max_subscribers();
+        let subscriber = service
+            .subscriber_builder()
+            .create()
+            .map_err(|e| match e {
+                SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
+                    ShmError::TooManyConsumers {
+                        service: svc.clone(),
+                        max,
+                    }
+                }
+                other => ShmError::Iceoryx {
+                    service: svc.clone(),
+                    operation: "create subscriber",
+                    reason: format!("{other:?}"),
+                },
+            })?;
+        let event = node
+            .service_builder(&name)
+            .event()
+            .open()
+            .map_err(|e| ShmError::Iceoryx {
+                service: svc.clone(),
+                operation: "open event service",
+                reason: format!("{e:?}"),
+            })?;
+        let listener = event.listener_builder().create().map_err(|e| {
+            use iceoryx2::port::listener::ListenerCreateError as L;
+            match e {
+                L::ExceedsMaxSupportedListeners => ShmError::TooManyConsumers {
+                    service: svc.clone(),
+                    max,
+                },
+                other => ShmError::Iceoryx {
+                    service: svc.clone(),
+                    operation: "create listener",
+                    reason: format!("{other:?}"),
+                },
+            }
+        })?;
+        Ok(ShmSubscriber {
+            pending: None,
+            subscriber,
+            listener,
+            service,
+            _event: event,
+            _node: node,
+            service_name,
+            expected: expected.copied(),
+            current: None,
+        })
+    }
+
+    /// The layout of the frames received last (or the expected one).
+    pub fn layout(&self) -> Option<&ShmLayout> {
+        self.current.as_ref().or(self.expected.as_ref())
+    }
+
+    /// Number of live publishers on the service (0 or 1).
+    pub fn publisher_count(&self) -> usize {
+        self.service.dynamic_config().number_of_publishers()
+    }
+
+    /// Maximum number of consumers the publisher configured.
+    pub fn max_subscribers(&self) -> usize {
+        self.service.static_config().max_subscribers()
+    }
+
+    /// Takes the next frame if one is there.
+    pub fn receive(&mut self) -> Result<Option<ShmFrame>, ShmError> {
+        if let Some(frame) = self.pending.take() {
+            return Ok(Some(frame));
+        }
+        let sample = match self.subscriber.receive() {
+            Ok(Some(s)) => s,
+            Ok(None) => return Ok(None),
+            Err(e) => {
+                return Err(ShmError::Iceoryx {
+                    service: self.service_name.clone(),
+                    operation: "receive",
+                    reason: format!("{e:?}"),
+                })
+            }
+        };
+        let header = sample.user_header();
+        let layout =
+            check_header(header, sample.payload().len()).map_err(|reason| ShmError::BadFrame {
+                sequence: header.sequence,
+                reason,
+            })?;
+        if let Some(expected) = self.expected {
+            if layout != expected {
+                return Err(ShmError::LayoutMismatch {
+                    expected,
+                    found: layout,
+                });
+            }
+        }
+        let frame = ShmFrame { sample, layout };
+        match self.current.replace(layout) {
+            Some(old) if old != layout => {
+                self.pending = Some(frame);
+                Err(ShmError::LayoutChanged { old, new: layout })
+            }
+            _ => Ok(Some(frame)),
+        }
+    }
+
+    /// Waits up to `timeout` for the next frame (woken by the publisher's event).
+    pub fn wait(&mut self, timeout: Duration) -> Result<Option<ShmFrame>, ShmError> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(frame) = self.receive()? {
+                return Ok(Some(frame));
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(None);
+            }
+            // Wake on the publisher's notification; cap the wait so a lost
+            // notification (publisher restart) costs at most 10 ms.
+            let slice = (deadline - now).min(Duration::from_millis(10));
+            self.listener
+                .timed_wait(|_| {}, slice)
+                .map_err(|e| ShmError::Iceoryx {
+                    service: self.service_name.clone(),
+                    operation: "wait for event",
+                    reason: format!("{e:?}"),
+                })?;
+        }
+    }
+}

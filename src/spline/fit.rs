@@ -1,0 +1,321 @@
+//! Fitting a solid to a sampling function: q = B⁻¹ x at the basis maxima (the paper's Eq. 2 and 4).
+//!
+//! The collocation matrix of the tensor-product solid is the Kronecker product
+//! B = B_w ⊗ B_v ⊗ B_u of three 1-D collocation matrices, so B⁻¹ x is three small
+//! 1-D solves (one per axis, applied along every lattice line) instead of one
+//! n_u n_v n_w square solve, and κ₂(B) = κ₂(B_u) κ₂(B_v) κ₂(B_w).
+
+use super::knots::KnotVector;
+use super::solid::{BSplineSolid, SolidError};
+use faer::Mat;
+use nalgebra::Vector3;
+use thiserror::Error;
+
+/// Fitting failures.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum FitError {
+    /// A 1-D collocation matrix is singular or too ill-conditioned.
+    #[error("collocation matrix along {axis} is singular or ill-conditioned (condition number {condition:.3e})")]
+    IllConditioned {
+        /// `u`, `v` or `w`.
+        axis: char,
+        /// 2-norm condition number.
+        condition: f64,
+    },
+    /// A sample of the sampling function is not finite.
+    #[error("sample at (u,v,w) = ({:.6}, {:.6}, {:.6}) is not finite", .at[0], .at[1], .at[2])]
+    NotFinite {
+        /// Parameters of the sample.
+        at: [f64; 3],
+    },
+    /// The fitted solid is invalid.
+    #[error(transparent)]
+    Solid(#[from] SolidError),
+}
+
+const AXES: [char; 3] = ['u', 'v', 'w'];
+
+/// Dense 1-D collocation matrix `B[r][i] = N_i(params[r])`.
+pub fn collocation_matrix(kv: &KnotVector, params: &[f64]) -> Mat<f64> {
+    let n = kv.control_count();
+    let p = kv.degree();
+    let mut m = Mat::<f64>::zeros(params.len(), n);
+    for (r, &u) in params.iter().enumerate() {
+        let b = kv.basis_ders(u, 0);
+        for a in 0..=p {
+            m[(r, b.first(p) + a)] = b.values[0][a];
+        }
+    }
+    m
+}
+
+/// 2-norm condition number of a square matrix (ratio of extreme singular values).
+pub fn condition_number(m: &Mat<f64>) -> f64 {
+    match m.singular_values() {
+        Ok(s) if !s.is_empty() => {
+            let (mx, mn) = s.iter().fold((0.0f64, f64::INFINITY), |(a, b), &x| (a.max(x), b.min(x)));
+            if mn == 0.0 {
+                f64::INFINITY
+            } else {
+                mx / mn
+            }
+        }
+        _ => f64::INFINITY,
+    }
+}
+
+/// Solves `m · X = rhs` for 3-vectors (LU with partial pivoting).
+///
+/// # Failures
+/// [`FitError::IllConditioned`] if the solution is not finite.
+pub fn solve_dense(m: &Mat<f64>, rhs: &[Vector3<f64>]) -> Result<Vec<Vector3<f64>>, FitError> {
+    use faer::linalg::solvers::Solve;
+    let n = rhs.len();
+    let b = Mat::<f64>::from_fn(n, 3, |r, c| rhs[r][c]);
+    let x = m.partial_piv_lu().solve(&b);
+    let out: Vec<Vector3<f64>> = (0..n).map(|r| Vector3::new(x[(r, 0)], x[(r, 1)], x[(r, 2)])).collect();
+    if out.iter().any(|v| !v.iter().all(|c| c.is_finite())) {
+        return Err(FitError::IllConditioned { axis: '?', condition: condition_number(m) });
+    }
+    Ok(out)
+}
+
+/// The collocation operator of a solid layout: the sampling parameters (basis maxima),
+/// the three 1-D matrices and their inverses.
+///
+/// # Examples
+/// ```
+/// use myolattice::spline::{Collocation, KnotVector};
+/// use nalgebra::Vector3;
+/// let kv = [KnotVector::uniform(5, 3), KnotVector::uniform(4, 2), KnotVector::uniform(6, 3)];
+/// let c = Collocation::new(&kv).unwrap();
+/// // fit an affine map exactly
+/// let f = |u: f64, v: f64, w: f64| Vector3::new(2.0 * u + v, v - w, 3.0 * w);
+/// let (solid, report) = c.fit_solid(f).unwrap();
+/// assert!((solid.eval(0.3, 0.6, 0.2) - f(0.3, 0.6, 0.2)).norm() < 1e-12);
+/// assert!(report.condition_number < 100.0);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Collocation {
+    knots: [KnotVector; 3],
+    params: [Vec<f64>; 3],
+    matrices: [Mat<f64>; 3],
+    inverses: [Mat<f64>; 3],
+    conditions: [f64; 3],
+}
+
+/// Diagnostics of a fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitReport {
+    /// κ₂(B) = product of the three 1-D condition numbers.
+    pub condition_number: f64,
+    /// κ₂ of B_u, B_v, B_w.
+    pub axis_condition: [f64; 3],
+    /// Largest distance between the fitted solid and the samples at the sampling parameters (m);
+    /// round-off only, since the fit interpolates.
+    pub max_sample_residual: f64,
+}
+
+impl Collocation {
+    /// Builds the operator for the given knot vectors.
+    ///
+    /// # Failures
+    /// [`FitError::IllConditioned`] when a 1-D matrix has condition number above 1e12.
+    pub fn new(knots: &[KnotVector; 3]) -> Result<Self, FitError> {
+        let params = [0, 1, 2].map(|a| knots[a].basis_maxima());
+        let matrices = [0, 1, 2].map(|a| collocation_matrix(&knots[a], &params[a]));
+        let conditions = [0, 1, 2].map(|a| condition_number(&matrices[a]));
+        for a in 0..3 {
+            if !(conditions[a] < 1e12) {
+                return Err(FitError::IllConditioned { axis: AXES[a], condition: conditions[a] });
+            }
+        }
+        let inverses = [0, 1, 2].map(|a| {
+            use faer::linalg::solvers::Solve;
+            let n = matrices[a].nrows();
+            matrices[a].partial_piv_lu().solve(Mat::<f64>::identity(n, n))
+        });
+        Ok(Self { knots: knots.clone(), params, matrices, inverses, conditions })
+    }
+
+    /// Sampling parameters (the basis maxima) per axis.
+    pub fn params(&self) -> &[Vec<f64>; 3] {
+        &self.params
+    }
+
+    /// The 1-D collocation matrices.
+    pub fn matrices(&self) -> &[Mat<f64>; 3] {
+        &self.matrices
+    }
+
+    /// The inverses of the 1-D collocation matrices.
+    pub fn inverses(&self) -> &[Mat<f64>; 3] {
+        &self.inverses
+    }
+
+    /// κ₂(B) = κ₂(B_u) κ₂(B_v) κ₂(B_w).
+    pub fn condition_number(&self) -> f64 {
+        self.conditions.iter().product()
+    }
+
+    /// Lattice size.
+    pub fn size(&self) -> [usize; 3] {
+        [0, 1, 2].map(|a| self.params[a].len())
+    }
+
+    /// The sampling parameters (u_i, v_j, w_k) of every lattice index, flat order.
+    pub fn grid(&self) -> Vec<[f64; 3]> {
+        let [nu, nv, nw] = self.size();
+        let mut g = Vec::with_capacity(nu * nv * nw);
+        for k in 0..nw {
+            for j in 0..nv {
+                for i in 0..nu {
+                    g.push([self.params[0][i], self.params[1][j], self.params[2][k]]);
+                }
+            }
+        }
+        g
+    }
+
+    /// Applies `m` (an n_a × n_a matrix) along axis `a` of a lattice-shaped array, in place.
+    /// `line` is scratch of length ≥ n_a.
+    pub fn apply_along(size: [usize; 3], a: usize, m: &Mat<f64>, data: &mut [Vector3<f64>], line: &mut [Vector3<f64>]) {
+        let n = size[a];
+        let stride = [1, size[0], size[0] * size[1]][a];
+        let lines = data.len() / n;
+        for l in 0..lines {
+            // base index of line l: enumerate the other two axes
+            let base = match a {
+                0 => l * size[0],
+                1 => (l % size[0]) + (l / size[0]) * size[0] * size[1],
+                _ => l,
+            };
+            for r in 0..n {
+                let mut s = Vector3::zeros();
+                for c in 0..n {
+                    s += data[base + c * stride] * m[(r, c)];
+                }
+                line[r] = s;
+            }
+            for r in 0..n {
+                data[base + r * stride] = line[r];
+            }
+        }
+    }
+
+    /// q = B⁻¹ x for samples x on [`Collocation::grid`] (flat order), in place.
+    pub fn solve_in_place(&self, data: &mut [Vector3<f64>]) {
+        let size = self.size();
+        let mut line = vec![Vector3::zeros(); *size.iter().max().unwrap()];
+        for a in 0..3 {
+            Self::apply_along(size, a, &self.inverses[a], data, &mut line);
+        }
+    }
+
+    /// x = B q: the solid at the sampling grid, in place.
+    pub fn apply_in_place(&self, data: &mut [Vector3<f64>]) {
+        let size = self.size();
+        let mut line = vec![Vector3::zeros(); *size.iter().max().unwrap()];
+        for a in 0..3 {
+            Self::apply_along(size, a, &self.matrices[a], data, &mut line);
+        }
+    }
+
+    /// Samples `f` at the grid and fits the solid (Eq. 4).
+    ///
+    /// # Failures
+    /// [`FitError::NotFinite`] if a sample is NaN or infinite.
+    pub fn fit_solid(&self, f: impl Fn(f64, f64, f64) -> Vector3<f64>) -> Result<(BSplineSolid, FitReport), FitError> {
+        let grid = self.grid();
+        let mut data = Vec::with_capacity(grid.len());
+        for g in &grid {
+            let x = f(g[0], g[1], g[2]);
+            if !x.iter().all(|c| c.is_finite()) {
+                return Err(FitError::NotFinite { at: *g });
+            }
+            data.push(x);
+        }
+        let samples = data.clone();
+        self.solve_in_place(&mut data);
+        let solid = BSplineSolid::try_new(self.knots.clone(), data)?;
+        let max_sample_residual = grid
+            .iter()
+            .zip(&samples)
+            .map(|(g, x)| (solid.eval(g[0], g[1], g[2]) - x).norm())
+            .fold(0.0, f64::max);
+        Ok((solid, FitReport { condition_number: self.condition_number(), axis_condition: self.conditions, max_sample_residual }))
+    }
+}
+
+/// Fits a solid with uniform clamped knots of the given size and degrees to `f`.
+///
+/// # Failures
+/// See [`Collocation::new`] and [`Collocation::fit_solid`]; bad sizes give [`FitError::Solid`].
+pub fn fit_solid(
+    size: [usize; 3],
+    degrees: [usize; 3],
+    f: impl Fn(f64, f64, f64) -> Vector3<f64>,
+) -> Result<(BSplineSolid, FitReport), FitError> {
+    let mut knots = Vec::with_capacity(3);
+    for a in 0..3 {
+        knots.push(KnotVector::try_uniform(size[a], degrees[a]).map_err(|source| SolidError::Knots { axis: AXES[a], source })?);
+    }
+    let knots: [KnotVector; 3] = knots.try_into().expect("three axes");
+    Collocation::new(&knots)?.fit_solid(f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kronecker_solve_equals_full_solve() {
+        let kv = [KnotVector::uniform(4, 2), KnotVector::uniform(5, 3), KnotVector::uniform(3, 1)];
+        let c = Collocation::new(&kv).unwrap();
+        let [nu, nv, nw] = c.size();
+        let n = nu * nv * nw;
+        // full matrix B[(i,j,k), (a,b,c)] = Bu[i,a] Bv[j,b] Bw[k,c]
+        let m = c.matrices();
+        let full = Mat::<f64>::from_fn(n, n, |r, s| {
+            let (i, j, k) = (r % nu, (r / nu) % nv, r / (nu * nv));
+            let (a, b, cc) = (s % nu, (s / nu) % nv, s / (nu * nv));
+            m[0][(i, a)] * m[1][(j, b)] * m[2][(k, cc)]
+        });
+        let x: Vec<Vector3<f64>> = (0..n).map(|t| Vector3::new((t as f64).sin(), (t as f64 * 0.3).cos(), t as f64 * 0.01)).collect();
+        let direct = solve_dense(&full, &x).unwrap();
+        let mut fast = x.clone();
+        c.solve_in_place(&mut fast);
+        for (a, b) in direct.iter().zip(&fast) {
+            assert!((a - b).norm() < 1e-10);
+        }
+        let kappa_full = condition_number(&full);
+        assert!((kappa_full - c.condition_number()).abs() < 1e-8 * kappa_full);
+        let mut back = fast.clone();
+        c.apply_in_place(&mut back);
+        for (a, b) in back.iter().zip(&x) {
+            assert!((a - b).norm() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn fit_interpolates_and_converges() {
+        let f = |u: f64, v: f64, w: f64| Vector3::new((2.0 * u).sin(), v * v + 0.3 * u, (w * 3.0).exp() * 0.1);
+        let mut errs = Vec::new();
+        for n in [5usize, 9, 17] {
+            let (solid, rep) = fit_solid([n, n, n], [3, 3, 3], f).unwrap();
+            assert!(rep.max_sample_residual < 1e-12);
+            let e = (0..20).map(|t| {
+                let s = t as f64 / 19.0;
+                (solid.eval(s, 1.0 - s, 0.5 * s) - f(s, 1.0 - s, 0.5 * s)).norm()
+            }).fold(0.0, f64::max);
+            errs.push(e);
+        }
+        assert!(errs[1] < errs[0] / 4.0 && errs[2] < errs[1] / 4.0, "{errs:?}");
+    }
+
+    #[test]
+    fn nan_sample_is_reported() {
+        let e = fit_solid([4, 4, 4], [2, 2, 2], |u, _, _| Vector3::new(if u > 0.5 { f64::NAN } else { u }, 0.0, 0.0)).unwrap_err();
+        assert!(matches!(e, FitError::NotFinite { .. }));
+    }
+}
