@@ -43,6 +43,8 @@ ROS_PKGS=(
   "ros-jazzy-ament-cmake-gtest==2.5.4"
   "ros-jazzy-ament-cmake-pytest==2.5.4"
   "colcon-common-extensions==0.3.0"
+  # CMake itself (the machine has none); 3.x: some ROS CMake configs predate 4.0's policy floor.
+  "cmake>=3.22,<4"
 )
 
 want="$( { cat "${BASH_SOURCE[0]}"; cat "$REQ" 2>/dev/null || true; "$PYTHON" --version 2>&1; } | sha256sum | cut -d' ' -f1)"
@@ -57,13 +59,13 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PYTHON" -m venv "$VENV"
 fi
 PIP=("$VENV/bin/python" -m pip --disable-pip-version-check --no-input)
-"${PIP[@]}" install -q --upgrade pip setuptools wheel
+"${PIP[@]}" install -q --upgrade pip "setuptools<80" wheel
 "${PIP[@]}" install -q "${ROS_PKGS[@]}"
 if [ -f "$REQ" ]; then
   "${PIP[@]}" install -q -r "$REQ"
 fi
 # rosidl's Python generator needs these at build time.
-"${PIP[@]}" install -q "empy==3.3.4" lark catkin_pkg
+"${PIP[@]}" install -q "empy==3.3.4" lark catkin_pkg "setuptools<80"
 
 # The wheels' CMake export files carry the wheel builder's include paths
 # (/opt/python/cpXY-cpXY/include/pythonX.Y and its numpy include dir).

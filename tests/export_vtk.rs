@@ -82,7 +82,10 @@ fn sampled_affine_solid_has_constant_det_j() {
     assert_eq!(s.params[1], Vector3::new(1.0 / 3.0, 0.0, 0.0));
     assert_eq!(s.params[4], Vector3::new(0.0, 0.5, 0.0));
     for (ext, marker) in [
-        ("vtk", "DATASET STRUCTURED_GRID\nDIMENSIONS 4 3 6\nPOINTS 72 double\n"),
+        (
+            "vtk",
+            "DATASET STRUCTURED_GRID\nDIMENSIONS 4 3 6\nPOINTS 72 double\n",
+        ),
         ("vts", "<StructuredGrid WholeExtent=\"0 3 0 2 0 5\">"),
         ("vtu", "NumberOfPoints=\"72\" NumberOfCells=\"30\""),
     ] {
@@ -104,15 +107,16 @@ fn bad_inputs_are_named() {
         .unwrap_err();
     assert!(matches!(err, ExportError::Samples { .. }));
     let pts = vec![Vector3::new(0.0, f64::NAN, 0.0); 8];
-    let err = export::write_lattice_points_vtk([2, 2, 2], &pts, &dir.path().join("a.vtp"))
-        .unwrap_err();
+    let err =
+        export::write_lattice_points_vtk([2, 2, 2], &pts, &dir.path().join("a.vtp")).unwrap_err();
     assert_eq!(err.to_string(), "point 0 is not finite");
     let pts = vec![Vector3::zeros(); 8];
-    let err = export::write_lattice_points_vtk([2, 2, 2], &pts, &dir.path().join("a.obj"))
-        .unwrap_err();
+    let err =
+        export::write_lattice_points_vtk([2, 2, 2], &pts, &dir.path().join("a.obj")).unwrap_err();
     assert!(err.to_string().contains("unsupported extension"), "{err}");
-    let err = export::write_lattice_points_vtk([2, 2, 2], &pts, std::path::Path::new("/proc/nope/a.vtk"))
-        .unwrap_err();
+    let err =
+        export::write_lattice_points_vtk([2, 2, 2], &pts, std::path::Path::new("/proc/nope/a.vtk"))
+            .unwrap_err();
     assert!(err.to_string().starts_with("/proc/nope"), "{err}");
 }
 
@@ -121,12 +125,22 @@ fn pvd_lists_frames() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("run.pvd");
     let entries = vec![
-        vtk::PvdEntry { time: 0.0, part: 0, file: "frames/solid_000000.vtu".into() },
-        vtk::PvdEntry { time: 0.5, part: 1, file: "frames/fibres_000001.vtp".into() },
+        vtk::PvdEntry {
+            time: 0.0,
+            part: 0,
+            file: "frames/solid_000000.vtu".into(),
+        },
+        vtk::PvdEntry {
+            time: 0.5,
+            part: 1,
+            file: "frames/fibres_000001.vtp".into(),
+        },
     ];
     vtk::write_pvd(&p, &entries).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
-    assert!(text.contains("<DataSet timestep=\"0.5\" group=\"\" part=\"1\" file=\"frames/fibres_000001.vtp\"/>"));
+    assert!(text.contains(
+        "<DataSet timestep=\"0.5\" group=\"\" part=\"1\" file=\"frames/fibres_000001.vtp\"/>"
+    ));
     assert!(!dir.path().join("run.pvd.tmp").exists());
 }
 
@@ -141,11 +155,16 @@ fn box_solid_det_j_is_box_volume_and_model_export_writes_both_files() {
         assert!((d - 0.02 * 0.03 * 0.1).abs() < 1e-15);
         assert!((x - hi.component_mul(uvw)).norm() < 1e-14);
     }
-    let files = export::write_model_vtk(&solid, None, &dir.path().join("out")).unwrap();
+    let files = export::write_model_vtk(&solid, None, dir.path()).unwrap();
     assert!(files.lattice.ends_with("lattice.vtp") && files.solid.ends_with("solid.vts"));
+    let stem = export::write_model_vtk(&solid, None, &dir.path().join("sub/soleus")).unwrap();
+    assert_eq!(stem.lattice, dir.path().join("sub/soleus_lattice.vtp"));
+    assert_eq!(stem.solid, dir.path().join("sub/soleus_solid.vts"));
+    assert!(stem.solid.exists());
     let text = std::fs::read_to_string(&files.lattice).unwrap();
     assert!(text.contains("NumberOfPoints=\"120\""));
-    let files = export::write_model_vtk(&solid, Some([3, 3, 3]), &dir.path().join("m.vtk")).unwrap();
+    let files =
+        export::write_model_vtk(&solid, Some([3, 3, 3]), &dir.path().join("m.vtk")).unwrap();
     assert!(files.lattice.ends_with("m_lattice.vtk"));
     let text = std::fs::read_to_string(&files.solid).unwrap();
     assert!(text.contains("DIMENSIONS 3 3 3"));

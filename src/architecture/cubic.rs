@@ -149,7 +149,8 @@ fn slopes(x: &[f64], y: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
     let dn = x[n - 1] - x[n - 3];
     sub[n - 1] = dn;
     diag[n - 1] = h[n - 3];
-    rhs[n - 1] = (h[n - 2] * h[n - 2] * d[n - 3] + (2.0 * dn + h[n - 2]) * h[n - 3] * d[n - 2]) / dn;
+    rhs[n - 1] =
+        (h[n - 2] * h[n - 2] * d[n - 3] + (2.0 * dn + h[n - 2]) * h[n - 3] * d[n - 2]) / dn;
     // Gaussian elimination without pivoting is unsafe for the not-a-knot rows in
     // general; use a dense LU with partial pivoting on the band (small n).
     solve_tridiagonal_pivot(&sub, &diag, &sup, &rhs)
@@ -227,8 +228,11 @@ mod tests {
         let ys: Vec<_> = xs.iter().map(|&x| f(x)).collect();
         let s = CubicSpline3::new(&xs, &ys).unwrap();
         assert!((s.eval(2.2) - f(2.2)).norm() < 1e-12);
-        let s2 = CubicSpline3::new(&[0.0, 2.0], &[Vector3::zeros(), Vector3::new(2.0, 0.0, 0.0)])
-            .unwrap();
+        let s2 = CubicSpline3::new(
+            &[0.0, 2.0],
+            &[Vector3::zeros(), Vector3::new(2.0, 0.0, 0.0)],
+        )
+        .unwrap();
         assert!((s2.eval(0.5) - Vector3::new(0.5, 0.0, 0.0)).norm() < 1e-15);
     }
 

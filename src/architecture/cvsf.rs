@@ -30,6 +30,10 @@
 //! fibre spline has non-zero speed, so the CVSF is C² in ṽ and w̃ and C¹ (in fact
 //! C²) in ũ: at least C¹ overall, as the fit requires. Parameters outside
 //! `[0,1]` are clamped.
+//!
+//! **Orientation.** If `det ∂x/∂(ũ,ṽ,w̃) < 0` at the centre, the layer order is
+//! reversed (`w̃ → 1 − w̃`) so that the parametrisation, and hence every solid
+//! fitted to it, is right-handed (positive Jacobian determinant).
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -190,6 +194,8 @@ pub struct Cvsf {
     region: String,
     layers: Vec<CvsfLayer>,
     w: Vec<f64>,
+    /// Index into the fibre set's layers of each CVSF layer.
+    layer_index: Vec<usize>,
 }
 
 /// Error building a CVSF.
@@ -241,11 +247,13 @@ impl Cvsf {
         for layer in &set.layers {
             let mut fibres = Vec::with_capacity(layer.fibres.len());
             for fib in &layer.fibres {
-                fibres.push(FibreCurve::new(&fib.points).ok_or_else(|| CvsfError::BadFibre {
-                    region: set.region.clone(),
-                    layer: layer.id,
-                    fibre: fib.id,
-                })?);
+                fibres.push(
+                    FibreCurve::new(&fib.points).ok_or_else(|| CvsfError::BadFibre {
+                        region: set.region.clone(),
+                        layer: layer.id,
+                        fibre: fib.id,
+                    })?,
+                );
             }
             // ṽ by cumulative mean distance between neighbouring fibres
             let mut v = vec![0.0; fibres.len()];
@@ -284,10 +292,7 @@ impl Cvsf {
         let mut sums = vec![0.0; n_layers];
         for su in 0..AVG_SAMPLES {
             let u = su as f64 / (AVG_SAMPLES - 1) as f64;
-            let splines: Vec<CubicSpline3> = layers
-                .iter()
-                .map(|l| layer_spline(l, u).0)
-                .collect();
+            let splines: Vec<CubicSpline3> = layers.iter().map(|l| layer_spline(l, u).0).collect();
             for sv in 0..AVG_SAMPLES {
                 let v = sv as f64 / (AVG_SAMPLES - 1) as f64;
                 for k in 1..n_layers {
@@ -309,11 +314,18 @@ impl Cvsf {
         }
         let total = w[n_layers - 1];
         w.iter_mut().for_each(|x| *x /= total);
-        Ok(Self {
+        let mut cvsf = Self {
             region: set.region.clone(),
             layers,
             w,
-        })
+            layer_index: (0..n_layers).collect(),
+        };
+        if cvsf.point_jacobian(0.5, 0.5, 0.5).1.determinant() < 0.0 {
+            cvsf.layers.reverse();
+            cvsf.layer_index.reverse();
+            cvsf.w = cvsf.w.iter().rev().map(|x| 1.0 - x).collect();
+        }
+        Ok(cvsf)
     }
 
     /// Region name of the fibre set.
@@ -321,17 +333,33 @@ impl Cvsf {
         &self.region
     }
 
-    /// The w̃ parameter of each layer.
+    /// The w̃ parameter of each CVSF layer (increasing).
     pub fn layer_params(&self) -> &[f64] {
         &self.w
     }
 
-    /// The ṽ parameters of the fibres of layer `k` (in layer order).
+    /// Index in the fibre set of CVSF layer `k` (the order is reversed if needed
+    /// for a right-handed parametrisation).
+    pub fn layer_source(&self, k: usize) -> usize {
+        self.layer_index[k]
+    }
+
+    /// Whether the layer order was reversed (w̃ decreasing with the set's layer index).
+    pub fn layers_reversed(&self) -> bool {
+        self.layer_index.len() > 1 && self.layer_index[0] > self.layer_index[1]
+    }
+
+    /// Index of the CVSF layer `k` in the file, as written there.
+    pub fn layer_id(&self, k: usize) -> i64 {
+        self.layers[k].id
+    }
+
+    /// The ṽ parameters of the fibres of CVSF layer `k` (in fibre order).
     pub fn fibre_params(&self, k: usize) -> &[f64] {
         &self.layers[k].v
     }
 
-    /// The arc-length curve of fibre `j` in layer `k`.
+    /// The arc-length curve of fibre `j` in CVSF layer `k`.
     pub fn fibre(&self, k: usize, j: usize) -> &FibreCurve {
         &self.layers[k].fibres[j]
     }
@@ -339,7 +367,8 @@ impl Cvsf {
     /// Every digitized point of `set` (the set this CVSF was built from) with its (ũ,ṽ,w̃).
     pub fn digitised_points(&self, set: &FibreSet) -> Vec<DigitisedPoint> {
         let mut out = Vec::with_capacity(set.point_count());
-        for (k, layer) in set.layers.iter().enumerate() {
+        for k in 0..self.layers.len() {
+            let layer = &set.layers[self.layer_index[k]];
             for (j, fib) in layer.fibres.iter().enumerate() {
                 let curve = &self.layers[k].fibres[j];
                 for (i, p) in fib.points.iter().enumerate() {

@@ -291,13 +291,17 @@ impl FibreSet {
             for (i, h) in headers.iter().enumerate() {
                 let key = h.trim().trim_start_matches('\u{feff}').to_ascii_lowercase();
                 if map.insert(key.clone(), i).is_some() {
-                    return Err(FibreSetError::DuplicateColumn { file: f(), column: key });
+                    return Err(FibreSetError::DuplicateColumn {
+                        file: f(),
+                        column: key,
+                    });
                 }
             }
             let need = |c: &'static str| {
-                map.get(c)
-                    .copied()
-                    .ok_or(FibreSetError::MissingColumn { file: f(), column: c })
+                map.get(c).copied().ok_or(FibreSetError::MissingColumn {
+                    file: f(),
+                    column: c,
+                })
             };
             Columns {
                 layer: need("layer")?,
@@ -352,7 +356,11 @@ impl FibreSet {
             let layer = int(columns.layer, "layer")?;
             let fibre = int(columns.fibre, "fibre")?;
             let point = int(columns.point, "point")?;
-            let p = Vector3::new(num(columns.x, "x")?, num(columns.y, "y")?, num(columns.z, "z")?);
+            let p = Vector3::new(
+                num(columns.x, "x")?,
+                num(columns.y, "y")?,
+                num(columns.z, "z")?,
+            );
             let region = columns
                 .region
                 .and_then(|i| record.get(i))
@@ -505,7 +513,12 @@ impl FibreSet {
     pub fn bounding_box(&self) -> (Vector3<f64>, Vector3<f64>) {
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-        for p in self.layers.iter().flat_map(|l| &l.fibres).flat_map(|f| &f.points) {
+        for p in self
+            .layers
+            .iter()
+            .flat_map(|l| &l.fibres)
+            .flat_map(|f| &f.points)
+        {
             lo = lo.inf(p);
             hi = hi.sup(p);
         }

@@ -84,9 +84,8 @@ pub fn fit_cvsf(
             .expect("fit samples at the collocation parameters")
     };
     let (nu, nv) = (p[0].len(), p[1].len());
-    let (solid, report) = colloc.fit_solid(|u, v, w| {
-        samples[idx(&p[0], u) + nu * (idx(&p[1], v) + nv * idx(&p[2], w))]
-    })?;
+    let (solid, report) = colloc
+        .fit_solid(|u, v, w| samples[idx(&p[0], u) + nu * (idx(&p[1], v) + nv * idx(&p[2], w))])?;
     Ok((solid, report))
 }
 

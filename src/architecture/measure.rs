@@ -34,7 +34,12 @@ pub enum FibreEnd {
 
 /// The fibre through `(v, w)` (the iso-parametric u-curve) sampled at `n ≥ 2`
 /// equally spaced values of u.
-pub fn streamline<V: ParametricVolume + ?Sized>(vol: &V, v: f64, w: f64, n: usize) -> Vec<Vector3<f64>> {
+pub fn streamline<V: ParametricVolume + ?Sized>(
+    vol: &V,
+    v: f64,
+    w: f64,
+    n: usize,
+) -> Vec<Vector3<f64>> {
     let n = n.max(2);
     (0..n)
         .map(|i| vol.point(i as f64 / (n - 1) as f64, v, w))
@@ -57,7 +62,12 @@ pub fn fibre_length<V: ParametricVolume + ?Sized>(vol: &V, v: f64, w: f64) -> f6
 }
 
 /// [`fibre_length`] with a chosen relative tolerance.
-pub fn fibre_length_tol<V: ParametricVolume + ?Sized>(vol: &V, v: f64, w: f64, rel_tol: f64) -> f64 {
+pub fn fibre_length_tol<V: ParametricVolume + ?Sized>(
+    vol: &V,
+    v: f64,
+    w: f64,
+    rel_tol: f64,
+) -> f64 {
     let breaks = vol.u_breaks();
     integrate_adaptive(
         |u| vol.point_jacobian(u, v, w).1.column(0).norm(),
@@ -73,13 +83,22 @@ pub fn fibre_length_tol<V: ParametricVolume + ?Sized>(vol: &V, v: f64, w: f64, r
 /// end face (spanned by `∂x/∂v` and `∂x/∂w`, normal `n = ∂x/∂v × ∂x/∂w`),
 /// i.e. `asin(|t̂·n̂|)` = 90° − the angle between fibre and face normal.
 /// `None` if the tangent or the face is degenerate there.
-pub fn pennation<V: ParametricVolume + ?Sized>(vol: &V, v: f64, w: f64, end: FibreEnd) -> Option<f64> {
+pub fn pennation<V: ParametricVolume + ?Sized>(
+    vol: &V,
+    v: f64,
+    w: f64,
+    end: FibreEnd,
+) -> Option<f64> {
     let u = match end {
         FibreEnd::Start => 0.0,
         FibreEnd::End => 1.0,
     };
     let (_, j) = vol.point_jacobian(u, v, w);
-    angle_to_plane(&j.column(0).into_owned(), &j.column(1).into_owned(), &j.column(2).into_owned())
+    angle_to_plane(
+        &j.column(0).into_owned(),
+        &j.column(1).into_owned(),
+        &j.column(2).into_owned(),
+    )
 }
 
 /// Angle between direction `t` and the plane spanned by `a` and `b` (radians, in [0, π/2]).
@@ -170,10 +189,16 @@ pub fn measure_fibres<V: ParametricVolume + ?Sized>(
             if !(length > 0.0 && length.is_finite()) {
                 return Err(MeasureError::BadLength { v, w, length });
             }
-            let ps = pennation(vol, v, w, FibreEnd::Start)
-                .ok_or(MeasureError::Degenerate { v, w, end: "start" })?;
-            let pe = pennation(vol, v, w, FibreEnd::End)
-                .ok_or(MeasureError::Degenerate { v, w, end: "end" })?;
+            let ps = pennation(vol, v, w, FibreEnd::Start).ok_or(MeasureError::Degenerate {
+                v,
+                w,
+                end: "start",
+            })?;
+            let pe = pennation(vol, v, w, FibreEnd::End).ok_or(MeasureError::Degenerate {
+                v,
+                w,
+                end: "end",
+            })?;
             Ok(FibreMeasure {
                 v,
                 w,

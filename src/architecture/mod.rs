@@ -20,6 +20,7 @@ mod fibre_set;
 mod fit;
 mod measure;
 mod quadrature;
+pub mod soleus;
 pub mod synthetic;
 
 pub use cubic::CubicSpline3;
@@ -27,9 +28,9 @@ pub use cvsf::{Cvsf, CvsfError, CvsfSlice, DigitisedPoint, FibreCurve, Parametri
 pub use fibre_set::{
     Fibre, FibreSet, FibreSetError, Layer, LengthUnit, COINCIDENT_TOLERANCE, DEFAULT_REGION,
 };
-pub use quadrature::{gauss_legendre_10, integrate_adaptive};
+pub use fit::{fit_cvsf, fit_fibre_set, fit_residual, ArchitectureFitError, FibreFit, FitResidual};
 pub use measure::{
     angle_to_plane, fibre_length, fibre_length_tol, measure_fibres, pennation, sobol_seeds,
     streamline, FibreEnd, FibreMeasure, FibreSummary, MeasureError, Stats, LENGTH_REL_TOL,
 };
-pub use fit::{fit_cvsf, fit_fibre_set, fit_residual, ArchitectureFitError, FibreFit, FitResidual};
+pub use quadrature::{gauss_legendre_10, integrate_adaptive};

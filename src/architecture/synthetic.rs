@@ -18,8 +18,10 @@
 //! - against the superficial one: `asin(r |sin α − k cos α| / (c √(k²R² + r²)))`, `r = R + z`;
 //! - volume `A·(W + W²/(2R))`, `A` the area of the planar quadrilateral.
 //!
-//! The fibre through parameters `(ṽ, w̃)` of a fit is the one with `s = ṽS`,
-//! `z = w̃W` (to within the CVSF's chord-length parametrisation).
+//! Layers are digitized in order of decreasing z (layer 0 at z = W), so that
+//! (fibre, s, layer) is right-handed: the fibre through parameters `(ṽ, w̃)` of
+//! a fit is the one with `s = ṽS`, `z = (1 − w̃)W` (to within the CVSF's
+//! chord-length parametrisation).
 
 use nalgebra::Vector3;
 
@@ -208,7 +210,7 @@ impl PennateMuscle {
 
     /// Truth at fit parameters `(v, w)`: (length, pennation start, pennation end).
     pub fn truth_at(&self, v: f64, w: f64) -> (f64, f64, f64) {
-        let (s, z) = (v * self.extent, w * self.width);
+        let (s, z) = (v * self.extent, (1.0 - w) * self.width);
         (
             self.fibre_length(s, z),
             self.pennation_start(s, z),
@@ -216,7 +218,7 @@ impl PennateMuscle {
         )
     }
 
-    /// Digitizes the muscle: layers at equally spaced z, fibres at equally spaced
+    /// Digitizes the muscle: layers at equally spaced z (decreasing), fibres at equally spaced
     /// s, points at random arc-length gaps in `opts.spacing` (first and last point
     /// at the fibre's ends), each coordinate perturbed by N(0, noise_sd²).
     pub fn digitise(&self, opts: &DigitiseOptions) -> FibreSet {
@@ -224,7 +226,7 @@ impl PennateMuscle {
         let nl = opts.fibres_per_layer.len();
         let mut layers = Vec::with_capacity(nl);
         for (k, &nf) in opts.fibres_per_layer.iter().enumerate() {
-            let z = self.width * k as f64 / (nl - 1).max(1) as f64;
+            let z = self.width * (1.0 - k as f64 / (nl - 1).max(1) as f64);
             let mut fibres = Vec::with_capacity(nf);
             for j in 0..nf {
                 let s = self.extent * j as f64 / (nf - 1).max(1) as f64;

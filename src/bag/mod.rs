@@ -1,1 +1,145 @@
-//! bag module (under construction).
+//! rosbag2 bags (MCAP storage) without ROS: record a simulation with the same
+//! topics, types and stamps the node publishes, and drive a simulation from
+//! an activation or EMG topic of an existing bag.
+//!
+//! * [`BagWriter`]: generic writer (folder + `metadata.yaml` version 9 +
+//!   `.mcap` with profile `ros2`, `ros2msg` schemas with dependencies, `cdr`
+//!   payloads with the encapsulation header, QoS metadata, summary and
+//!   statistics). Finished on drop, so an interrupted run leaves a valid bag.
+//! * [`BagReader`]: reads bags written by rosbag2, rosbags or this crate.
+//! * [`SimulationRecorder`]: one call per simulation step.
+//! * [`ActivationTrack`]: excitation commands from a bag topic
+//!   (`myolattice/msg/ActivationCommand` or `std_msgs/msg/Float64MultiArray`),
+//!   replayed with zero-order hold and the node's command semantics.
+//! * [`emg_from_bag`]: raw EMG samples from a `Float64MultiArray` topic.
+
+pub mod qos;
+pub mod reader;
+pub mod recorder;
+pub mod replay;
+pub mod writer;
+
+use std::path::{Path, PathBuf};
+
+pub use qos::Qos;
+pub use reader::{decode_cdr, BagReader, RawMessage, TopicInfo};
+pub use recorder::{topics, RecorderConfig, SimulationRecorder};
+pub use replay::{emg_from_bag, ActivationTrack};
+pub use writer::{BagSummary, BagWriter, TopicId};
+
+/// Errors of bag reading and writing; each names the file, topic or message.
+#[derive(Debug, thiserror::Error)]
+pub enum BagError {
+    /// A file could not be read or written (e.g. no space left on device,
+    /// permission denied, read-only file system).
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The MCAP layer failed.
+    #[error("{path}: MCAP: {message}")]
+    Mcap {
+        /// The MCAP file.
+        path: PathBuf,
+        /// The error.
+        message: String,
+    },
+    /// An earlier write failed; the bag accepts no more messages (it is still
+    /// closed on finish or drop).
+    #[error("{path}: bag stopped after an earlier error: {message}")]
+    Failed {
+        /// The MCAP file.
+        path: PathBuf,
+        /// The first error.
+        message: String,
+    },
+    /// The output folder exists and is not empty.
+    #[error("{0}: bag folder exists and is not empty (rosbag2 refuses to overwrite too)")]
+    Exists(PathBuf),
+    /// Not a rosbag2 MCAP bag.
+    #[error("{0}: not an MCAP file or a rosbag2 bag with MCAP storage")]
+    NotMcap(PathBuf),
+    /// The bag has been finished.
+    #[error("bag already finished")]
+    Finished,
+    /// A topic handle that was not returned by this writer.
+    #[error("unknown topic handle {0}")]
+    UnknownTopic(usize),
+    /// A topic name that is not absolute or has spaces.
+    #[error("topic name {0:?}: must be absolute (start with '/') without spaces")]
+    TopicName(String),
+    /// A type name not of the form `pkg/msg/Type`.
+    #[error("type name {0:?}: must be pkg/msg/Type")]
+    TypeName(String),
+    /// The same topic added twice with different types.
+    #[error("topic {topic}: already added with type {existing}, not {requested}")]
+    TopicType {
+        /// Topic name.
+        topic: String,
+        /// Type it has.
+        existing: String,
+        /// Type asked for.
+        requested: String,
+    },
+    /// The topic is not in the bag.
+    #[error("{path}: no topic {topic:?}; topics: {available}")]
+    NoTopic {
+        /// The bag.
+        path: PathBuf,
+        /// Requested topic.
+        topic: String,
+        /// Topics present, with types.
+        available: String,
+    },
+    /// A topic has a type this function cannot use.
+    #[error("topic {topic}: type {type_name} not supported here; use {supported}")]
+    UnsupportedType {
+        /// Topic name.
+        topic: String,
+        /// Its type.
+        type_name: String,
+        /// Types accepted.
+        supported: String,
+    },
+    /// A message could not be serialized.
+    #[error("topic {topic}: CDR serialization failed: {message}")]
+    Serialize {
+        /// Topic name.
+        topic: String,
+        /// The error.
+        message: String,
+    },
+    /// A message could not be decoded.
+    #[error("topic {topic}, message {index}: {message}")]
+    Decode {
+        /// Topic name.
+        topic: String,
+        /// 0-based message index on the topic.
+        index: usize,
+        /// The error.
+        message: String,
+    },
+    /// A message holds values that cannot drive the model.
+    #[error("topic {topic}, message {index}: {message}")]
+    BadValue {
+        /// Topic name.
+        topic: String,
+        /// 0-based message index on the topic.
+        index: usize,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl BagError {
+    pub(crate) fn io(path: &Path, source: std::io::Error) -> Self {
+        BagError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}

@@ -1,1 +1,568 @@
-//! EMG to excitation processing (under construction).
+//! Raw EMG → muscle excitation in [0, 1], causal, one sample at a time.
+//!
+//! The chain (defaults in brackets, see [`EmgConfig`]):
+//! 1. high-pass Butterworth [4th order, 20 Hz] removes offset and motion artefact;
+//!    optionally a low-pass band limit [off] makes it a band-pass;
+//! 2. full-wave rectification |x|;
+//! 3. low-pass Butterworth envelope [4th order, 6 Hz];
+//! 4. MVC normalisation: divide by the MVC envelope level (given, or for
+//!    offline processing the recording's maximum envelope);
+//! 5. clamp to [0, 1].
+//!
+//! Every filter is causal and designed in code (bilinear transform, see
+//! [`filter`]). [`EmgProcessor::process`] does no allocation, so the ROS node
+//! uses the same code online; [`process_offline`] runs it over a whole
+//! recording. The envelope lags the true amplitude by the low-pass filter's
+//! group delay (≈ 2.61 / (2π f_c) for 4th order: 69 ms at 6 Hz).
+
+pub mod filter;
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use filter::{Kind, Sos};
+
+/// Errors of EMG processing and EMG files.
+#[derive(Debug, thiserror::Error)]
+pub enum EmgError {
+    /// A filter could not be designed from the given parameters.
+    #[error("EMG filter: {0}")]
+    Design(String),
+    /// An invalid configuration value.
+    #[error("EMG config field {field}: {message}")]
+    Config {
+        /// The field name.
+        field: &'static str,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// Reading an EMG CSV file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A malformed EMG CSV file.
+    #[error("{path}: row {row}, column {column:?}: {message}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number in the file (the header is line 1).
+        row: usize,
+        /// Column name (or index when there is no header).
+        column: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// How excitation is normalised.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mvc {
+    /// Envelope level of a maximal voluntary contraction, in the EMG's units
+    /// (e.g. V or mV): excitation = envelope / value.
+    Given(f64),
+    /// Offline only: the maximum envelope of the recording itself (per channel).
+    RecordingMax,
+}
+
+/// Parameters of the EMG → excitation chain.
+///
+/// # Examples
+/// ```
+/// use myolattice::emg::{EmgConfig, EmgProcessor, Mvc};
+/// let cfg = EmgConfig { mvc: Mvc::Given(0.5), ..EmgConfig::new(2000.0) };
+/// let mut p = EmgProcessor::new(&cfg).unwrap();
+/// // a 100 Hz burst of amplitude 0.5 (rectified mean 2/π · 0.5)
+/// let mut e = 0.0;
+/// for n in 0..4000 {
+///     let x = 0.5 * (2.0 * std::f64::consts::PI * 100.0 * n as f64 / 2000.0).sin();
+///     e = p.process(x);
+/// }
+/// assert!((e - 2.0 / std::f64::consts::PI).abs() < 0.02);
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EmgConfig {
+    /// EMG sample rate (Hz).
+    pub sample_rate: f64,
+    /// High-pass cutoff (Hz), default 20.
+    pub highpass_hz: f64,
+    /// High-pass order, default 4.
+    pub highpass_order: usize,
+    /// Optional low-pass band limit before rectification (Hz), e.g. 450; off by default.
+    pub bandlimit_hz: Option<f64>,
+    /// Band-limit order, default 4.
+    pub bandlimit_order: usize,
+    /// Envelope low-pass cutoff (Hz), default 6.
+    pub envelope_hz: f64,
+    /// Envelope low-pass order, default 4.
+    pub envelope_order: usize,
+    /// Normalisation, default [`Mvc::RecordingMax`] (offline); online needs [`Mvc::Given`].
+    pub mvc: Mvc,
+}
+
+impl Default for EmgConfig {
+    fn default() -> Self {
+        Self::new(1000.0)
+    }
+}
+
+impl EmgConfig {
+    /// Default chain for EMG sampled at `sample_rate` Hz.
+    pub fn new(sample_rate: f64) -> Self {
+        Self {
+            sample_rate,
+            highpass_hz: 20.0,
+            highpass_order: 4,
+            bandlimit_hz: None,
+            bandlimit_order: 4,
+            envelope_hz: 6.0,
+            envelope_order: 4,
+            mvc: Mvc::RecordingMax,
+        }
+    }
+
+    /// Check every value (cutoffs below Nyquist and ordered, MVC positive).
+    pub fn validate(&self) -> Result<(), EmgError> {
+        let nyq = 0.5 * self.sample_rate;
+        if !(self.sample_rate.is_finite() && self.sample_rate > 0.0) {
+            return Err(EmgError::Config {
+                field: "sample_rate",
+                message: format!("{} Hz: must be positive", self.sample_rate),
+            });
+        }
+        let check = |field: &'static str, f: f64| {
+            if f.is_finite() && f > 0.0 && f < nyq {
+                Ok(())
+            } else {
+                Err(EmgError::Config {
+                    field,
+                    message: format!("{f} Hz: must be in (0, {nyq}) Hz"),
+                })
+            }
+        };
+        check("highpass_hz", self.highpass_hz)?;
+        check("envelope_hz", self.envelope_hz)?;
+        if let Some(b) = self.bandlimit_hz {
+            check("bandlimit_hz", b)?;
+            if b <= self.highpass_hz {
+                return Err(EmgError::Config {
+                    field: "bandlimit_hz",
+                    message: format!("{b} Hz: must be above highpass_hz {}", self.highpass_hz),
+                });
+            }
+        }
+        for (field, o) in [
+            ("highpass_order", self.highpass_order),
+            ("bandlimit_order", self.bandlimit_order),
+            ("envelope_order", self.envelope_order),
+        ] {
+            if !(1..=16).contains(&o) {
+                return Err(EmgError::Config {
+                    field,
+                    message: format!("{o}: use 1 to 16"),
+                });
+            }
+        }
+        if let Mvc::Given(m) = self.mvc {
+            if !(m.is_finite() && m > 0.0) {
+                return Err(EmgError::Config {
+                    field: "mvc",
+                    message: format!("{m}: must be positive and finite"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Envelope delay at low frequencies (s): the envelope filter's DC group delay.
+    pub fn envelope_delay(&self) -> Result<f64, EmgError> {
+        let lp = Sos::butterworth(Kind::LowPass, self.envelope_order, self.envelope_hz, self.sample_rate)?;
+        Ok(lp.dc_group_delay() / self.sample_rate)
+    }
+}
+
+/// Streaming EMG → excitation for one channel.
+///
+/// Built once; [`EmgProcessor::process`] then runs per sample with no
+/// allocation. The high-pass starts in the steady state of the first sample
+/// (scipy: `sosfilt_zi(sos) * x[0]`), the envelope filter at rest. Non-finite input samples are replaced by 0 (and counted), so
+/// the output is always finite and in [0, 1].
+#[derive(Debug, Clone)]
+pub struct EmgProcessor {
+    highpass: Sos,
+    bandlimit: Option<Sos>,
+    envelope: Sos,
+    inv_mvc: f64,
+    last_envelope: f64,
+    rejected: u64,
+    primed: bool,
+}
+
+impl EmgProcessor {
+    /// A processor for `config`; the MVC must be [`Mvc::Given`] (online use).
+    pub fn new(config: &EmgConfig) -> Result<Self, EmgError> {
+        match config.mvc {
+            Mvc::Given(m) => Self::with_mvc(config, m),
+            Mvc::RecordingMax => Err(EmgError::Config {
+                field: "mvc",
+                message: "online processing needs a given MVC value (the recording maximum is known only offline)"
+                    .into(),
+            }),
+        }
+    }
+
+    /// A processor that normalises by `mvc` whatever `config.mvc` says.
+    pub fn with_mvc(config: &EmgConfig, mvc: f64) -> Result<Self, EmgError> {
+        let cfg = EmgConfig {
+            mvc: Mvc::Given(mvc),
+            ..config.clone()
+        };
+        cfg.validate()?;
+        let fs = cfg.sample_rate;
+        Ok(Self {
+            highpass: Sos::butterworth(Kind::HighPass, cfg.highpass_order, cfg.highpass_hz, fs)?,
+            bandlimit: cfg
+                .bandlimit_hz
+                .map(|b| Sos::butterworth(Kind::LowPass, cfg.bandlimit_order, b, fs))
+                .transpose()?,
+            envelope: Sos::butterworth(Kind::LowPass, cfg.envelope_order, cfg.envelope_hz, fs)?,
+            inv_mvc: 1.0 / mvc,
+            last_envelope: 0.0,
+            rejected: 0,
+            primed: false,
+        })
+    }
+
+    /// One raw EMG sample in, the excitation in [0, 1] out.
+    #[inline]
+    pub fn process(&mut self, sample: f64) -> f64 {
+        let env = self.process_envelope(sample);
+        (env * self.inv_mvc).clamp(0.0, 1.0)
+    }
+
+    /// One raw EMG sample in, the un-normalised envelope (EMG units) out.
+    #[inline]
+    pub fn process_envelope(&mut self, sample: f64) -> f64 {
+        let x = if sample.is_finite() {
+            sample
+        } else {
+            self.rejected += 1;
+            0.0
+        };
+        if !self.primed {
+            // Start the high-pass in the steady state of the first sample, so
+            // an electrode offset does not ring through the envelope.
+            self.highpass.settle(x);
+            self.primed = true;
+        }
+        let mut y = self.highpass.process(x);
+        if let Some(b) = &mut self.bandlimit {
+            y = b.process(y);
+        }
+        let env = self.envelope.process(y.abs());
+        // A Butterworth low-pass of a non-negative signal undershoots slightly
+        // at sharp offsets; the envelope of a magnitude is never negative.
+        self.last_envelope = if env.is_finite() { env.max(0.0) } else { 0.0 };
+        self.last_envelope
+    }
+
+    /// The last envelope value (EMG units).
+    pub fn envelope(&self) -> f64 {
+        self.last_envelope
+    }
+
+    /// The last excitation value.
+    pub fn excitation(&self) -> f64 {
+        (self.last_envelope * self.inv_mvc).clamp(0.0, 1.0)
+    }
+
+    /// Number of non-finite input samples replaced by 0.
+    pub fn rejected(&self) -> u64 {
+        self.rejected
+    }
+
+    /// Zero every filter state.
+    pub fn reset(&mut self) {
+        self.highpass.reset();
+        if let Some(b) = &mut self.bandlimit {
+            b.reset();
+        }
+        self.envelope.reset();
+        self.last_envelope = 0.0;
+        self.primed = false;
+    }
+
+    /// The filters in processing order (high-pass, band limit, envelope).
+    pub fn filters(&self) -> Vec<&Sos> {
+        let mut v = vec![&self.highpass];
+        if let Some(b) = &self.bandlimit {
+            v.push(b);
+        }
+        v.push(&self.envelope);
+        v
+    }
+}
+
+/// Result of [`process_offline`] for one channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OfflineEmg {
+    /// Envelope per input sample (EMG units).
+    pub envelope: Vec<f64>,
+    /// Excitation per input sample, in [0, 1].
+    pub excitation: Vec<f64>,
+    /// The MVC level used (given, or the envelope's maximum).
+    pub mvc: f64,
+}
+
+/// Run the causal chain over a whole recording (same filters as online).
+///
+/// With [`Mvc::RecordingMax`] the excitation is the envelope divided by its
+/// maximum over the recording (a silent recording gives all zeros).
+pub fn process_offline(signal: &[f64], config: &EmgConfig) -> Result<OfflineEmg, EmgError> {
+    let mut p = EmgProcessor::with_mvc(config, 1.0)?;
+    let envelope: Vec<f64> = signal.iter().map(|&x| p.process_envelope(x)).collect();
+    let mvc = match config.mvc {
+        Mvc::Given(m) => m,
+        Mvc::RecordingMax => envelope.iter().copied().fold(0.0, f64::max),
+    };
+    let excitation = if mvc > 0.0 {
+        let inv = 1.0 / mvc; // as the streaming processor does, bit for bit
+        envelope.iter().map(|e| (e * inv).clamp(0.0, 1.0)).collect()
+    } else {
+        vec![0.0; envelope.len()]
+    };
+    Ok(OfflineEmg {
+        envelope,
+        excitation,
+        mvc,
+    })
+}
+
+/// Raw EMG channels read from a CSV file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmgRecording {
+    /// Channel names (CSV header).
+    pub names: Vec<String>,
+    /// Samples per channel, all of equal length.
+    pub channels: Vec<Vec<f64>>,
+    /// Sample rate (Hz).
+    pub sample_rate: f64,
+}
+
+impl EmgRecording {
+    /// Read an EMG CSV: a header row, one numeric column per channel. A column
+    /// named `t`, `time` or `time_s` holds sample times and is not a channel;
+    /// `sample_rate = None` then takes the rate from it (mean spacing).
+    /// `columns` picks channels by name (default: every other column).
+    pub fn read_csv(path: &Path, sample_rate: Option<f64>, columns: Option<&[String]>) -> Result<Self, EmgError> {
+        let csv_err = |row: usize, column: &str, message: String| EmgError::Csv {
+            path: path.to_path_buf(),
+            row,
+            column: column.to_string(),
+            message,
+        };
+        let file = std::fs::File::open(path).map_err(|e| EmgError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .trim(csv::Trim::All)
+            .comment(Some(b'#'))
+            .from_reader(file);
+        let header: Vec<String> = rdr
+            .headers()
+            .map_err(|e| csv_err(1, "", e.to_string()))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        let time_col = header
+            .iter()
+            .position(|h| matches!(h.to_ascii_lowercase().as_str(), "t" | "time" | "time_s"));
+        let picked: Vec<usize> = match columns {
+            Some(cols) => cols
+                .iter()
+                .map(|c| {
+                    header.iter().position(|h| h == c).ok_or_else(|| {
+                        csv_err(1, c, format!("no such column (columns: {})", header.join(", ")))
+                    })
+                })
+                .collect::<Result<_, _>>()?,
+            None => (0..header.len()).filter(|&i| Some(i) != time_col).collect(),
+        };
+        if picked.is_empty() {
+            return Err(csv_err(1, "", "no EMG channel column".into()));
+        }
+        let mut channels = vec![Vec::new(); picked.len()];
+        let mut times = Vec::new();
+        for (r, rec) in rdr.records().enumerate() {
+            let row = r + 2;
+            let rec = rec.map_err(|e| csv_err(row, "", e.to_string()))?;
+            let parse = |i: usize| -> Result<f64, EmgError> {
+                let s = rec.get(i).unwrap_or("");
+                let v: f64 = s
+                    .parse()
+                    .map_err(|_| csv_err(row, &header[i], format!("{s:?} is not a number")))?;
+                if v.is_finite() {
+                    Ok(v)
+                } else {
+                    Err(csv_err(row, &header[i], format!("{s} is not finite")))
+                }
+            };
+            for (c, &i) in picked.iter().enumerate() {
+                channels[c].push(parse(i)?);
+            }
+            if let Some(t) = time_col {
+                times.push(parse(t)?);
+            }
+        }
+        if channels[0].len() < 2 {
+            return Err(csv_err(2, "", "need at least 2 samples".into()));
+        }
+        let sample_rate = match sample_rate {
+            Some(r) => r,
+            None => {
+                let t = time_col.ok_or_else(|| {
+                    csv_err(1, "", "no sample rate given and no time column (t, time or time_s)".into())
+                })?;
+                let span = times[times.len() - 1] - times[0];
+                if !(span > 0.0) {
+                    return Err(csv_err(2, &header[t], "time column does not increase".into()));
+                }
+                (times.len() - 1) as f64 / span
+            }
+        };
+        if !(sample_rate.is_finite() && sample_rate > 0.0) {
+            return Err(EmgError::Config {
+                field: "sample_rate",
+                message: format!("{sample_rate} Hz: must be positive"),
+            });
+        }
+        Ok(Self {
+            names: picked.iter().map(|&i| header[i].clone()).collect(),
+            channels,
+            sample_rate,
+        })
+    }
+
+    /// Duration (s) from the first to one past the last sample.
+    pub fn duration(&self) -> f64 {
+        self.channels.first().map_or(0.0, |c| c.len() as f64 / self.sample_rate)
+    }
+
+    /// Turn every channel into excitation with `config` (its `sample_rate`
+    /// is replaced by the recording's).
+    pub fn to_excitation(&self, config: &EmgConfig) -> Result<ExcitationTrack, EmgError> {
+        let cfg = EmgConfig {
+            sample_rate: self.sample_rate,
+            ..config.clone()
+        };
+        let mut values = Vec::with_capacity(self.channels.len());
+        let mut mvc = Vec::with_capacity(self.channels.len());
+        for c in &self.channels {
+            let o = process_offline(c, &cfg)?;
+            values.push(o.excitation);
+            mvc.push(o.mvc);
+        }
+        Ok(ExcitationTrack {
+            names: self.names.clone(),
+            sample_rate: self.sample_rate,
+            start_time: 0.0,
+            values,
+            mvc,
+        })
+    }
+}
+
+/// Excitation per channel on a regular time grid, read by zero-order hold.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExcitationTrack {
+    /// Channel names.
+    pub names: Vec<String>,
+    /// Samples per second (Hz).
+    pub sample_rate: f64,
+    /// Time of sample 0 (s).
+    pub start_time: f64,
+    /// Excitation per channel, in [0, 1].
+    pub values: Vec<Vec<f64>>,
+    /// MVC level used per channel.
+    pub mvc: Vec<f64>,
+}
+
+impl ExcitationTrack {
+    /// Number of samples per channel.
+    pub fn len(&self) -> usize {
+        self.values.first().map_or(0, Vec::len)
+    }
+
+    /// True when the track has no samples.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Duration covered (s).
+    pub fn duration(&self) -> f64 {
+        self.len() as f64 / self.sample_rate
+    }
+
+    /// Causal value of channel `c` at time `t`: the last sample at or before `t`
+    /// (0 before the first sample, the last value after the end).
+    #[inline]
+    pub fn at(&self, c: usize, t: f64) -> f64 {
+        let v = &self.values[c];
+        if v.is_empty() {
+            return 0.0;
+        }
+        let x = (t - self.start_time) * self.sample_rate;
+        if x < -1e-9 {
+            return 0.0;
+        }
+        // The small tolerance keeps t = n/rate on sample n despite rounding.
+        let i = ((x + 1e-9).floor() as usize).min(v.len() - 1);
+        v[i]
+    }
+
+    /// Fill `out` (one value per excitation group) for time `t`: one channel
+    /// drives every group; otherwise channels map to groups by name when every
+    /// group name is a channel, else in order (channel count must equal group count).
+    pub fn groups_at(&self, group_names: &[String], t: f64, out: &mut [f64]) -> Result<(), EmgError> {
+        let map = self.group_map(group_names)?;
+        for (o, &c) in out.iter_mut().zip(&map) {
+            *o = self.at(c, t);
+        }
+        Ok(())
+    }
+
+    /// Channel index feeding each group (see [`ExcitationTrack::groups_at`]).
+    pub fn group_map(&self, group_names: &[String]) -> Result<Vec<usize>, EmgError> {
+        if self.names.len() == 1 {
+            return Ok(vec![0; group_names.len()]);
+        }
+        if group_names.iter().all(|g| self.names.contains(g)) {
+            return Ok(group_names
+                .iter()
+                .map(|g| self.names.iter().position(|n| n == g).unwrap())
+                .collect());
+        }
+        if self.names.len() == group_names.len() {
+            return Ok((0..group_names.len()).collect());
+        }
+        Err(EmgError::Config {
+            field: "channels",
+            message: format!(
+                "{} EMG channels ({}) do not map to {} excitation groups ({}): give one channel, one per group, or name columns after groups",
+                self.names.len(),
+                self.names.join(", "),
+                group_names.len(),
+                group_names.join(", ")
+            ),
+        })
+    }
+}

@@ -161,7 +161,11 @@ pub fn write_lattice_points_vtk(
         &format!("myolattice control lattice {nu}x{nv}x{nw}"),
         points,
         &lines,
-        &[Field::Int("i", &ii), Field::Int("j", &jj), Field::Int("k", &kk)],
+        &[
+            Field::Int("i", &ii),
+            Field::Int("j", &jj),
+            Field::Int("k", &kk),
+        ],
         &[Field::Int("direction", &dir)],
     )
 }
@@ -231,7 +235,11 @@ pub fn write_sampled_vtk(sampled: &SampledSolid, path: &Path) -> Result<(), Expo
         let cells = vtk::grid_hexahedra(sampled.samples);
         let min: Vec<f64> = cells
             .iter()
-            .map(|c| c.iter().map(|&i| sampled.det_j[i]).fold(f64::INFINITY, f64::min))
+            .map(|c| {
+                c.iter()
+                    .map(|&i| sampled.det_j[i])
+                    .fold(f64::INFINITY, f64::min)
+            })
             .collect();
         vtk::write_hex_vtu(
             path,
@@ -287,7 +295,10 @@ pub fn write_solid_vtk(
 }
 
 /// Sample `solid` (points, det J, parameters) on a uniform grid over [0,1]³.
-pub fn sample_solid(solid: &BSplineSolid, samples: [usize; 3]) -> Result<SampledSolid, ExportError> {
+pub fn sample_solid(
+    solid: &BSplineSolid,
+    samples: [usize; 3],
+) -> Result<SampledSolid, ExportError> {
     sample_grid(samples, |u, v, w| solid.eval_jacobian(u, v, w))
 }
 
@@ -307,34 +318,54 @@ pub struct ModelVtkFiles {
     pub solid: PathBuf,
 }
 
-/// Everything `myolattice export MODEL --vtk OUT` writes.
+/// Everything `myolattice export MODEL --vtk OUT` writes: the control
+/// lattice and the sampled solid.
 ///
-/// If `out` ends in `.vtk` it is a prefix for legacy files
-/// `<stem>_lattice.vtk` and `<stem>_solid.vtk`; otherwise it is a folder
-/// (created if needed) that receives `lattice.vtp` and `solid.vts`.
-/// `samples = None` uses [`default_samples`].
+/// - `OUT` an existing folder, or ending in `/`: `OUT/lattice.vtp`, `OUT/solid.vts`;
+/// - `OUT` ending in `.vtk`: legacy files `<stem>_lattice.vtk`, `<stem>_solid.vtk`;
+/// - otherwise `OUT` is a stem: `OUT_lattice.vtp`, `OUT_solid.vts`.
+///
+/// Missing parent folders are created. `samples = None` uses [`default_samples`].
 pub fn write_model_vtk(
     solid: &BSplineSolid,
     samples: Option<[usize; 3]>,
     out: &Path,
 ) -> Result<ModelVtkFiles, ExportError> {
     let samples = samples.unwrap_or_else(|| default_samples(solid));
+    let text = out.to_string_lossy();
+    let is_dir = out.is_dir() || text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR);
     let legacy = out
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("vtk"));
-    let files = if legacy {
-        let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("model");
-        let dir = out.parent().unwrap_or(Path::new(""));
-        ModelVtkFiles {
-            lattice: dir.join(format!("{stem}_lattice.vtk")),
-            solid: dir.join(format!("{stem}_solid.vtk")),
-        }
-    } else {
+    let files = if is_dir {
         std::fs::create_dir_all(out).map_err(|e| ExportError::io(out, e))?;
         ModelVtkFiles {
             lattice: out.join("lattice.vtp"),
             solid: out.join("solid.vts"),
+        }
+    } else {
+        let dir = out.parent().unwrap_or(Path::new(""));
+        let (stem, ext) = if legacy {
+            (
+                out.file_stem()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or("model")
+                    .to_string(),
+                ["vtk", "vtk"],
+            )
+        } else {
+            (
+                out.file_name()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or("model")
+                    .to_string(),
+                ["vtp", "vts"],
+            )
+        };
+        ModelVtkFiles {
+            lattice: dir.join(format!("{stem}_lattice.{}", ext[0])),
+            solid: dir.join(format!("{stem}_solid.{}", ext[1])),
         }
     };
     write_lattice_vtk(solid, &files.lattice)?;

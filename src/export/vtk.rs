@@ -440,9 +440,8 @@ pub const VTK_HEXAHEDRON: u8 = 12;
 pub fn grid_hexahedra(dims: [usize; 3]) -> Vec<[usize; 8]> {
     let [a, b, c] = dims;
     let id = |i: usize, j: usize, k: usize| i + a * (j + b * k);
-    let mut cells = Vec::with_capacity(
-        a.saturating_sub(1) * b.saturating_sub(1) * c.saturating_sub(1),
-    );
+    let mut cells =
+        Vec::with_capacity(a.saturating_sub(1) * b.saturating_sub(1) * c.saturating_sub(1));
     for k in 0..c.saturating_sub(1) {
         for j in 0..b.saturating_sub(1) {
             for i in 0..a.saturating_sub(1) {
@@ -509,7 +508,9 @@ pub fn write_hex_vtu(
         out.line.push('\n');
         out.flush_line()?;
     }
-    out.s("        </DataArray>\n      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n")?;
+    out.s(
+        "        </DataArray>\n      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n",
+    )?;
     out.finish()
 }
 

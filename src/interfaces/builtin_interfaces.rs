@@ -27,7 +27,9 @@ pub const DURATION_DEF: MsgDef = MsgDef {
 /// assert_eq!((t.sec, t.nanosec), (1, 250_000_000));
 /// assert_eq!(t.as_nanos(), 1_250_000_000);
 /// ```
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
 pub struct Time {
     /// Whole seconds (s).
     pub sec: i32,
@@ -42,8 +44,14 @@ impl Time {
         let nanosec = ns.rem_euclid(1_000_000_000) as u32;
         match i32::try_from(sec) {
             Ok(sec) => Self { sec, nanosec },
-            Err(_) if sec < 0 => Self { sec: i32::MIN, nanosec: 0 },
-            Err(_) => Self { sec: i32::MAX, nanosec: 999_999_999 },
+            Err(_) if sec < 0 => Self {
+                sec: i32::MIN,
+                nanosec: 0,
+            },
+            Err(_) => Self {
+                sec: i32::MAX,
+                nanosec: 999_999_999,
+            },
         }
     }
 
@@ -87,7 +95,10 @@ impl Duration {
     /// Duration from seconds (non-finite values give zero).
     pub fn from_secs_f64(s: f64) -> Self {
         let t = Time::from_secs_f64(s);
-        Self { sec: t.sec, nanosec: t.nanosec }
+        Self {
+            sec: t.sec,
+            nanosec: t.nanosec,
+        }
     }
 }
 

@@ -45,7 +45,11 @@ pub fn mean_activation(state: &SimState) -> f64 {
 }
 
 fn vec3(v: &nalgebra::Vector3<f64>) -> Vector3 {
-    Vector3 { x: fin(v.x), y: fin(v.y), z: fin(v.z) }
+    Vector3 {
+        x: fin(v.x),
+        y: fin(v.y),
+        z: fin(v.z),
+    }
 }
 
 impl ControlLattice {
@@ -55,9 +59,12 @@ impl ControlLattice {
         self.sizes = state.lattice_size.map(u32_of);
         self.degrees = state.degrees.map(u32_of);
         self.points.clear();
-        self.points.extend(
-            state.control_points.iter().map(|p| Point { x: fin(p.x), y: fin(p.y), z: fin(p.z) }),
-        );
+        self.points
+            .extend(state.control_points.iter().map(|p| Point {
+                x: fin(p.x),
+                y: fin(p.y),
+                z: fin(p.z),
+            }));
     }
 
     /// A new message from `state`.
@@ -126,7 +133,10 @@ impl WrenchStamped {
     /// Overwrites this message with the insertion force of `state` (torque zero).
     pub fn fill_from(&mut self, state: &SimState, stamp: Time, frame_id: &str) {
         self.header.set(stamp, frame_id);
-        self.wrench = Wrench { force: vec3(&state.force), torque: Vector3::default() };
+        self.wrench = Wrench {
+            force: vec3(&state.force),
+            torque: Vector3::default(),
+        };
     }
 
     /// A new message from `state`.
@@ -151,8 +161,18 @@ mod tests {
             degrees: [1, 0, 0],
             control_points: vec![V::new(0.0, 0.0, 0.0), V::new(0.1, f64::NAN, 0.0)],
             fibres: vec![
-                FibreState { length: 0.04, excitation: 0.5, activation: 0.2, ..Default::default() },
-                FibreState { length: 0.05, excitation: 1.0, activation: 0.4, ..Default::default() },
+                FibreState {
+                    length: 0.04,
+                    excitation: 0.5,
+                    activation: 0.2,
+                    ..Default::default()
+                },
+                FibreState {
+                    length: 0.05,
+                    excitation: 1.0,
+                    activation: 0.4,
+                    ..Default::default()
+                },
             ],
             force: V::new(3.0, 4.0, 0.0),
             muscle_tendon_length: 0.3,
@@ -170,7 +190,14 @@ mod tests {
         let t = Time::from_secs_f64(0.007);
         let lat = ControlLattice::from_state(&s, t, "soleus");
         assert_eq!(lat.sizes, [2, 1, 1]);
-        assert_eq!(lat.points[1], Point { x: 0.1, y: 0.0, z: 0.0 });
+        assert_eq!(
+            lat.points[1],
+            Point {
+                x: 0.1,
+                y: 0.0,
+                z: 0.0
+            }
+        );
         let fs = FibreStates::from_state(&s, t, "soleus");
         assert_eq!(fs.length, vec![0.04, 0.05]);
         assert_eq!(fs.activation, vec![0.2, 0.4]);

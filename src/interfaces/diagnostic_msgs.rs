@@ -35,7 +35,10 @@ pub struct KeyValue {
 impl KeyValue {
     /// A key/value pair from anything printable.
     pub fn new(key: impl Into<String>, value: impl std::fmt::Display) -> Self {
-        Self { key: key.into(), value: value.to_string() }
+        Self {
+            key: key.into(),
+            value: value.to_string(),
+        }
     }
 }
 

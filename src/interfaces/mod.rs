@@ -223,7 +223,10 @@ mod tests {
         assert!(s.starts_with("Marker[] markers\n"));
         assert_eq!(s.matches(SCHEMA_SEPARATOR).count(), 12);
         // Separator lines are exactly 80 '='.
-        assert!(s.lines().filter(|l| l.starts_with('=')).all(|l| l.len() == 80));
+        assert!(s
+            .lines()
+            .filter(|l| l.starts_with('='))
+            .all(|l| l.len() == 80));
     }
 
     #[test]

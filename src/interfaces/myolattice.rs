@@ -65,7 +65,10 @@ pub struct ActivationCommand {
 impl ActivationCommand {
     /// A command that sets every group to `e`.
     pub fn uniform(e: f64) -> Self {
-        Self { excitation: vec![e], ..Default::default() }
+        Self {
+            excitation: vec![e],
+            ..Default::default()
+        }
     }
 }
 

@@ -55,7 +55,10 @@ pub struct Header {
 impl Header {
     /// A header with the given stamp and frame.
     pub fn new(stamp: Time, frame_id: impl Into<String>) -> Self {
-        Self { stamp, frame_id: frame_id.into() }
+        Self {
+            stamp,
+            frame_id: frame_id.into(),
+        }
     }
 
     /// Sets stamp and frame without reallocating when the frame is unchanged.

@@ -1,16 +1,283 @@
-//! Physical parameters of a simulation (under construction).
-use serde::{Deserialize, Serialize};
+//! Physical parameters of a simulation, SI units throughout.
+//!
+//! Every field has a default; a YAML file needs only what it changes. See
+//! `config/mechanics.yaml` for the documented full set.
 
-/// Every physical parameter of a simulation, SI units.
+use super::activation::ActivationDynamics;
+use crate::model::Face;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// A configuration value out of range.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("config field `{field}` = {value}: {requirement}")]
+pub struct ConfigError {
+    /// Dotted field path, e.g. `aponeurosis.youngs_modulus`.
+    pub field: String,
+    /// The value as text.
+    pub value: String,
+    /// What it must satisfy.
+    pub requirement: String,
+}
+
+/// Passive connective tissue between neighbouring spatial points.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TissueConfig {
+    /// Young's modulus of the link network (Pa). Each link family (along u, v, w and the
+    /// three face diagonals) stores ½E ε² V0 under a uniform strain ε.
+    pub youngs_modulus: f64,
+    /// Viscous time constant of the links (s): damping c = k · this.
+    pub damping_time: f64,
+}
+
+impl Default for TissueConfig {
+    fn default() -> Self {
+        Self { youngs_modulus: 100e3, damping_time: 5e-3 }
+    }
+}
+
+/// Volume preservation F = −k (V − V0) ∇V (the paper's Eq. 5), k = bulk modulus / V0.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VolumeConfig {
+    /// On or off.
+    pub enabled: bool,
+    /// Bulk modulus K (Pa); k = K / V0.
+    pub bulk_modulus: f64,
+}
+
+impl Default for VolumeConfig {
+    fn default() -> Self {
+        Self { enabled: true, bulk_modulus: 1e9 }
+    }
+}
+
+/// The aponeurosis: an elastic membrane on the model's aponeurosis faces.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AponeurosisConfig {
+    /// On or off.
+    pub enabled: bool,
+    /// In-plane Young's modulus (Pa).
+    pub youngs_modulus: f64,
+    /// Sheet thickness (m).
+    pub thickness: f64,
+    /// Viscous time constant (s).
+    pub damping_time: f64,
+}
+
+impl Default for AponeurosisConfig {
+    fn default() -> Self {
+        Self { enabled: true, youngs_modulus: 200e6, thickness: 0.5e-3, damping_time: 2e-3 }
+    }
+}
+
+/// How the insertion (the tendon edge of the insertion face) is held.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InsertionMode {
+    /// Held at its rest position (isometric).
+    Isometric,
+    /// Moved along the line of action to follow a muscle–tendon length trajectory.
+    Prescribed,
+    /// Pulled by a linear tendon spring whose far end follows the muscle–tendon length.
+    Tendon,
+}
+
+/// Boundary condition at the insertion.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InsertionConfig {
+    /// Isometric, prescribed or tendon.
+    pub mode: InsertionMode,
+    /// Edge of the insertion face where the tendon leaves it (a face adjacent to the insertion face).
+    pub tendon_edge: Face,
+    /// Tendon stiffness (N/m), tendon mode only.
+    pub tendon_stiffness: f64,
+    /// Muscle–tendon length change trajectory as `[time s, change m]` rows, linearly interpolated
+    /// (prescribed and tendon modes); empty = hold the rest length.
+    pub trajectory: Vec<[f64; 2]>,
+}
+
+impl Default for InsertionConfig {
+    fn default() -> Self {
+        Self { mode: InsertionMode::Isometric, tendon_edge: Face::W1, tendon_stiffness: 2e5, trajectory: Vec::new() }
+    }
+}
+
+/// A group of fibres sharing one excitation, chosen by their (v, w) seed parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroupConfig {
+    /// Group name (shown in topics and outputs).
+    pub name: String,
+    /// Half-open v range `[from, to)` (1 included when `to` = 1).
+    #[serde(default = "unit_range")]
+    pub v: [f64; 2],
+    /// Half-open w range `[from, to)`.
+    #[serde(default = "unit_range")]
+    pub w: [f64; 2],
+}
+
+fn unit_range() -> [f64; 2] {
+    [0.0, 1.0]
+}
+
+/// Every physical parameter of a simulation.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::MechanicsConfig;
+/// let c = MechanicsConfig::from_yaml_str("dt: 0.0005\nvolume:\n  bulk_modulus: 2.0e9\n", "<memory>").unwrap();
+/// assert_eq!(c.dt, 0.0005);
+/// assert_eq!(c.density, 1060.0);
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MechanicsConfig {
     /// Time step (s).
     pub dt: f64,
+    /// Muscle density (kg/m³).
+    pub density: f64,
+    /// Gravity (m/s²) in the model frame; zero = off.
+    pub gravity: [f64; 3],
+    /// Specific tension (Pa): F_max of a fibre = this × its share of the PCSA.
+    pub specific_tension: f64,
+    /// Maximum contraction velocity (optimal lengths per second).
+    pub max_contraction_velocity: f64,
+    /// Fibre damping β (OpenSim `fiber_damping`).
+    pub fibre_damping: f64,
+    /// Mass-proportional damping rate (1/s).
+    pub mass_damping: f64,
+    /// Activation dynamics.
+    pub activation: ActivationDynamics,
+    /// Connective tissue links.
+    pub tissue: TissueConfig,
+    /// Volume preservation.
+    pub volume: VolumeConfig,
+    /// Aponeurosis sheet.
+    pub aponeurosis: AponeurosisConfig,
+    /// Insertion boundary condition.
+    pub insertion: InsertionConfig,
+    /// Excitation groups; empty = one group named after the model region.
+    pub groups: Vec<GroupConfig>,
 }
 
 impl Default for MechanicsConfig {
     fn default() -> Self {
-        Self { dt: 1e-3 }
+        Self {
+            dt: 1e-3,
+            density: 1060.0,
+            gravity: [0.0; 3],
+            specific_tension: 0.3e6,
+            max_contraction_velocity: 10.0,
+            fibre_damping: 0.01,
+            mass_damping: 20.0,
+            activation: ActivationDynamics::default(),
+            tissue: TissueConfig::default(),
+            volume: VolumeConfig::default(),
+            aponeurosis: AponeurosisConfig::default(),
+            insertion: InsertionConfig::default(),
+            groups: Vec::new(),
+        }
+    }
+}
+
+impl MechanicsConfig {
+    /// Parses YAML and validates.
+    ///
+    /// # Failures
+    /// A message naming `origin` and the field.
+    pub fn from_yaml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let c: Self = serde_saphyr::from_str(text).map_err(|e| ConfigError {
+            field: origin.into(),
+            value: String::new(),
+            requirement: format!("cannot parse: {e}"),
+        })?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Checks every value's range.
+    ///
+    /// # Failures
+    /// The first [`ConfigError`].
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ConfigError { field: field.into(), value: v.to_string(), requirement: "must be finite and > 0".into() })
+            }
+        }
+        fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(ConfigError { field: field.into(), value: v.to_string(), requirement: "must be finite and >= 0".into() })
+            }
+        }
+        positive("dt", self.dt)?;
+        if self.dt > 0.01 {
+            return Err(ConfigError { field: "dt".into(), value: self.dt.to_string(), requirement: "must be at most 0.01 s".into() });
+        }
+        positive("density", self.density)?;
+        for (i, g) in self.gravity.iter().enumerate() {
+            if !g.is_finite() {
+                return Err(ConfigError { field: format!("gravity[{i}]"), value: g.to_string(), requirement: "must be finite".into() });
+            }
+        }
+        positive("specific_tension", self.specific_tension)?;
+        positive("max_contraction_velocity", self.max_contraction_velocity)?;
+        non_negative("fibre_damping", self.fibre_damping)?;
+        non_negative("mass_damping", self.mass_damping)?;
+        self.activation.validate().map_err(|e| ConfigError { field: "activation".into(), value: String::new(), requirement: e.to_string() })?;
+        positive("tissue.youngs_modulus", self.tissue.youngs_modulus)?;
+        non_negative("tissue.damping_time", self.tissue.damping_time)?;
+        positive("volume.bulk_modulus", self.volume.bulk_modulus)?;
+        positive("aponeurosis.youngs_modulus", self.aponeurosis.youngs_modulus)?;
+        positive("aponeurosis.thickness", self.aponeurosis.thickness)?;
+        non_negative("aponeurosis.damping_time", self.aponeurosis.damping_time)?;
+        positive("insertion.tendon_stiffness", self.insertion.tendon_stiffness)?;
+        for (i, row) in self.insertion.trajectory.iter().enumerate() {
+            if !row.iter().all(|v| v.is_finite()) || (i > 0 && row[0] <= self.insertion.trajectory[i - 1][0]) {
+                return Err(ConfigError {
+                    field: format!("insertion.trajectory[{i}]"),
+                    value: format!("{row:?}"),
+                    requirement: "rows must be finite with strictly increasing times".into(),
+                });
+            }
+        }
+        for (i, g) in self.groups.iter().enumerate() {
+            for (name, r) in [("v", g.v), ("w", g.w)] {
+                if !(r[0] >= 0.0 && r[1] <= 1.0 && r[0] < r[1]) {
+                    return Err(ConfigError {
+                        field: format!("groups[{i}].{name}"),
+                        value: format!("{r:?}"),
+                        requirement: "must satisfy 0 <= from < to <= 1".into(),
+                    });
+                }
+            }
+            if g.name.is_empty() {
+                return Err(ConfigError { field: format!("groups[{i}].name"), value: String::new(), requirement: "must not be empty".into() });
+            }
+        }
+        Ok(())
+    }
+
+    /// Muscle–tendon length change at time `t` from the trajectory (0 when empty).
+    pub fn length_change_at(&self, t: f64) -> f64 {
+        let tr = &self.insertion.trajectory;
+        match tr.len() {
+            0 => 0.0,
+            _ if t <= tr[0][0] => tr[0][1],
+            _ if t >= tr[tr.len() - 1][0] => tr[tr.len() - 1][1],
+            _ => {
+                let i = tr.partition_point(|r| r[0] <= t);
+                let (a, b) = (tr[i - 1], tr[i]);
+                a[1] + (b[1] - a[1]) * (t - a[0]) / (b[0] - a[0])
+            }
+        }
     }
 }

@@ -601,7 +601,10 @@ mod tests {
                 },
             ] {
                 let fd = central(|x| c.active_force_length(x), l);
-                assert!((c.active_force_length_derivative(l) - fd).abs() < 1e-7, "fAL' at {l}");
+                assert!(
+                    (c.active_force_length_derivative(l) - fd).abs() < 1e-7,
+                    "fAL' at {l}"
+                );
                 let fd = central(|x| c.passive_force_length(x), l);
                 assert!(
                     (c.passive_force_length_derivative(l) - fd).abs() < 1e-7 * fd.abs().max(1.0),
@@ -701,7 +704,10 @@ mod tests {
             let dl = (total(l + h, v, a) - total(l - h, v, a)) / (2.0 * h);
             let dv = (total(l, v + h, a) - total(l, v - h, a)) / (2.0 * h);
             let da = (total(l, v, a + 1e-6) - total(l, v, a - 1e-6)) / 2e-6;
-            assert!((f.d_force_d_length - dl).abs() < 1e-5 * dl.abs().max(1.0), "{l} {v}");
+            assert!(
+                (f.d_force_d_length - dl).abs() < 1e-5 * dl.abs().max(1.0),
+                "{l} {v}"
+            );
             assert!((f.d_force_d_velocity - dv).abs() < 1e-5 * dv.abs().max(1.0));
             assert!((f.d_force_d_activation - da).abs() < 1e-6 * da.abs().max(1.0));
             // energy derivative = elastic force
@@ -722,7 +728,10 @@ mod tests {
             damping: f64::NAN,
             ..Default::default()
         };
-        assert!(HillFibre::new(bad).unwrap_err().to_string().contains("damping"));
+        assert!(HillFibre::new(bad)
+            .unwrap_err()
+            .to_string()
+            .contains("damping"));
         let bad = HillParameters {
             curves: DeGrooteFregly2016 {
                 passive_strain_at_one_norm_force: 0.6,

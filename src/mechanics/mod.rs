@@ -6,6 +6,7 @@
 //! [`Muscle::state`].
 
 pub mod activation;
+pub mod banded;
 pub mod config;
 pub mod hill;
 pub mod muscle;

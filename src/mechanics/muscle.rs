@@ -1,19 +1,1197 @@
-//! The simulated muscle (API contract; the body is being written).
+//! The simulated muscle: Lagrangian dynamics of the spatial points of a B-spline solid.
 //!
-//! Planned API, stable for adapters (node, shm, bag):
-//! ```text
-//! Muscle::new(model: &MuscleModel, config: &MechanicsConfig) -> Result<Muscle, MechanicsError>
-//! Muscle::bundled_soleus() -> Muscle                   // embedded default model + default config
-//! muscle.dt() -> f64
-//! muscle.group_names() -> &[String]                    // excitation groups (regions / fibre groups)
-//! muscle.fibre_count() -> usize
-//! muscle.fibre_group(fibre: usize) -> usize
-//! muscle.set_excitation(e: f64)                        // every group, clamped to [0,1]
-//! muscle.set_group_excitations(values: &[f64]) -> Result<(), MechanicsError>  // one per group
-//! muscle.set_muscle_tendon_length(l: f64)              // prescribed-length boundary condition
-//! muscle.step() -> Result<&MuscleState, StepError>     // advances by dt, never yields NaN
-//! muscle.state() -> &MuscleState
-//! muscle.reset()                                       // back to rest
-//! muscle.model() -> &MuscleModel
-//! muscle.fibre_polyline(fibre: usize, samples: usize) -> Vec<Vector3<f64>>   // current fibre curve
-//! ```
+//! # Model
+//! * **Degrees of freedom** are the *spatial points* x = B q at the collocation grid
+//!   (the basis maxima, the paper's Eq. 2), one per control point; q = B⁻¹ x is three
+//!   small 1-D passes. Spatial points carry forces and masses naturally (links act on
+//!   material points), their lumped masses are well balanced (a control-point lumping
+//!   gives corner masses ~100× smaller than interior ones, which would force tiny steps),
+//!   and the solid stays an exact B-spline at every step.
+//! * **Mass** is lumped: each spatial point gets ρ times the rest volume of its parameter
+//!   cell (the box between midpoints of neighbouring sampling parameters), integrated with
+//!   Gauss–Legendre and rescaled so the masses add up to ρ V0 exactly.
+//! * **Fibres** are the u-lines of the grid (n_v × n_w of them), each an iso-parametric
+//!   streamline with its own Hill-type model (DeGroote–Fregly curves). Length and velocity
+//!   are Gauss–Legendre arc-length integrals of the streamline; the tension acts through the
+//!   exact virtual work −F ∂L/∂x. F_max = specific tension × V_f / L_opt (the fibre's share
+//!   of the PCSA), L_opt = rest length.
+//! * **Volume preservation**: F = −k (V − V0) ∇V with the exact boundary-integral V and ∇V
+//!   and k = K/V0 (K the bulk modulus).
+//! * **Connective tissue**: viscoelastic links between neighbouring spatial points along
+//!   u, v, w and the face diagonals; the **aponeurosis** is a stiffer link sheet on the
+//!   aponeurosis faces.
+//! * **Boundary**: the origin face is fixed. The insertion face's tendon edge is held
+//!   (isometric), moved along the line of action (prescribed length) or pulled by a tendon spring.
+//!
+//! # Integrator
+//! Linearly implicit Euler with a *constant* isotropic Jacobian bound: with K̂ and D̂ graph
+//! Laplacians that bound the true stiffness and damping of every link and fibre from above
+//! (by at least half, which is what unconditional stability of the frozen-Jacobian scheme
+//! needs), each step solves (M + h D̂ + h² K̂ + h² k ∇V∇Vᵀ) v⁺ = M v + h f(x, v) + h D̂ v.
+//! The banded matrix is factorised once; the volume term is a rank-one Sherman–Morrison
+//! update, so the stiff volume penalty is implicit too. Forces themselves are exact and
+//! nonlinear, so steady states are exact. The step allocates nothing.
+
+use super::activation::ActivationDynamics;
+use super::banded::BandedCholesky;
+use super::config::{ConfigError, InsertionMode, MechanicsConfig};
+use super::hill::{HillError, HillFibre, HillParameters};
+use super::state::{FibreState, MuscleState};
+use crate::model::{Face, MuscleModel};
+use crate::spline::{gauss_legendre, BSplineSolid, Collocation, FitError, VolumeIntegrator};
+use nalgebra::Vector3;
+use thiserror::Error;
+
+type V3 = Vector3<f64>;
+
+/// Errors building or driving a [`Muscle`].
+#[derive(Debug, Error)]
+pub enum MechanicsError {
+    /// A configuration value is out of range.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// Hill-model parameters are invalid.
+    #[error(transparent)]
+    Hill(#[from] HillError),
+    /// The collocation operator cannot be built.
+    #[error(transparent)]
+    Fit(#[from] FitError),
+    /// The model does not suit the mechanics.
+    #[error("model: {0}")]
+    Model(String),
+    /// Wrong number of group excitations.
+    #[error("expected {expected} excitation values (one per group: {names}), got {got}")]
+    GroupCount {
+        /// Number of groups.
+        expected: usize,
+        /// Values given.
+        got: usize,
+        /// Group names.
+        names: String,
+    },
+    /// Unknown group name.
+    #[error("no excitation group named `{0}`")]
+    UnknownGroup(String),
+}
+
+/// A step that could not be completed; the muscle keeps its last good state.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum StepError {
+    /// A position, velocity or output became NaN or infinite.
+    #[error("step {step}: non-finite {what}; state rolled back to the previous step")]
+    NonFinite {
+        /// Step number.
+        step: u64,
+        /// What went non-finite.
+        what: &'static str,
+    },
+    /// A lattice cell turned inside out.
+    #[error("step {step}: the lattice inverted at cell (i,j,k) = {cell:?}; state rolled back to the previous step")]
+    Inverted {
+        /// Step number.
+        step: u64,
+        /// First inverted cell.
+        cell: [usize; 3],
+    },
+    /// Volume or fibre lengths left any physical range.
+    #[error("step {step}: {what} = {value:.4} is outside its physical range; state rolled back to the previous step")]
+    OutOfRange {
+        /// Step number.
+        step: u64,
+        /// The quantity.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Link {
+    a: usize,
+    b: usize,
+    rest: f64,
+    k: f64,
+    c: f64,
+}
+
+/// A pair coupled in the implicit matrix: stiffness bound `kw`, damping bound `cw`.
+#[derive(Debug, Clone, Copy)]
+struct Coupling {
+    a: usize,
+    b: usize,
+    kw: f64,
+    cw: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Dof {
+    Free(usize),
+    Fixed,
+    Driven,
+}
+
+#[derive(Debug, Clone)]
+struct Fibre {
+    /// Index of the fibre's first spatial point (i = 0); points are `base + i`.
+    base: usize,
+    j: usize,
+    k: usize,
+    hill: HillFibre,
+    group: usize,
+}
+
+/// A simulated muscle. Build it, set excitations, [`Muscle::step`], read [`Muscle::state`].
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{MechanicsConfig, Muscle};
+/// use myolattice::model::MuscleModel;
+/// use myolattice::spline::BSplineSolid;
+/// use nalgebra::Vector3;
+/// let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.02, 0.04, 0.08));
+/// let model = MuscleModel::new("block", "posterior", solid);
+/// let mut m = Muscle::new(&model, &MechanicsConfig::default()).unwrap();
+/// m.set_excitation(1.0);
+/// for _ in 0..50 {
+///     m.step().unwrap();
+/// }
+/// let s = m.state();
+/// assert!(s.fibres.iter().all(|f| f.activation > 0.5));
+/// assert!(s.volume_error.abs() < 5e-3);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Muscle {
+    model: MuscleModel,
+    config: MechanicsConfig,
+    size: [usize; 3],
+    group_names: Vec<String>,
+    // operators
+    inv: [Vec<f64>; 3],
+    inv_t: [Vec<f64>; 3],
+    volume_op: VolumeIntegrator,
+    fibre_nodes: Vec<(f64, Vec<f64>)>,
+    end_row: Vec<f64>,
+    origin_layer: usize,
+    insertion_layer: usize,
+    face_dv: Vec<f64>,
+    face_dw: Vec<f64>,
+    // model data
+    mass: Vec<f64>,
+    rest_x: Vec<V3>,
+    dof: Vec<Dof>,
+    free: Vec<usize>,
+    driven: Vec<usize>,
+    origin_points: Vec<usize>,
+    links: Vec<Link>,
+    couplings: Vec<Coupling>,
+    fibres: Vec<Fibre>,
+    system: BandedCholesky,
+    volume_stiffness: f64,
+    rest_volume: f64,
+    line_of_action: V3,
+    rest_mtl: f64,
+    tendon_k: f64,
+    activation_dynamics: ActivationDynamics,
+    // dynamic state
+    x: Vec<V3>,
+    v: Vec<V3>,
+    excitation: Vec<f64>,
+    activation: Vec<f64>,
+    length_override: Option<f64>,
+    offset: f64,
+    time: f64,
+    steps: u64,
+    // per-step geometry and forces
+    solid: BSplineSolid,
+    grad_q: Vec<V3>,
+    grad_x: Vec<V3>,
+    volume: f64,
+    fibre_len: Vec<f64>,
+    fibre_vel: Vec<f64>,
+    fibre_tension: Vec<f64>,
+    tangents: Vec<V3>,
+    base_force: Vec<V3>,
+    total_force: Vec<V3>,
+    elastic_energy: f64,
+    // scratch
+    s1: Vec<V3>,
+    s2: Vec<V3>,
+    rhs: Vec<V3>,
+    gf: Vec<V3>,
+    backup_x: Vec<V3>,
+    backup_v: Vec<V3>,
+    state: MuscleState,
+}
+
+/// Row-major dense n×n matrix from faer.
+fn dense(m: &faer::Mat<f64>) -> Vec<f64> {
+    let n = m.nrows();
+    let mut out = vec![0.0; n * m.ncols()];
+    for r in 0..n {
+        for c in 0..m.ncols() {
+            out[r * m.ncols() + c] = m[(r, c)];
+        }
+    }
+    out
+}
+
+fn transpose(m: &[f64], n: usize) -> Vec<f64> {
+    let mut t = vec![0.0; n * n];
+    for r in 0..n {
+        for c in 0..n {
+            t[c * n + r] = m[r * n + c];
+        }
+    }
+    t
+}
+
+/// dst = M applied along `axis` of the lattice-shaped `src` (M row-major n_axis × n_axis).
+fn apply_axis(size: [usize; 3], axis: usize, m: &[f64], src: &[V3], dst: &mut [V3]) {
+    let [nu, nv, nw] = size;
+    match axis {
+        0 => {
+            for line in 0..nv * nw {
+                let b = line * nu;
+                for r in 0..nu {
+                    let row = &m[r * nu..(r + 1) * nu];
+                    let mut s = V3::zeros();
+                    for (c, &w) in row.iter().enumerate() {
+                        s += src[b + c] * w;
+                    }
+                    dst[b + r] = s;
+                }
+            }
+        }
+        1 => {
+            for k in 0..nw {
+                for r in 0..nv {
+                    let row = &m[r * nv..(r + 1) * nv];
+                    let d = nu * (r + nv * k);
+                    for i in 0..nu {
+                        dst[d + i] = V3::zeros();
+                    }
+                    for (c, &w) in row.iter().enumerate() {
+                        if w == 0.0 {
+                            continue;
+                        }
+                        let s = nu * (c + nv * k);
+                        for i in 0..nu {
+                            dst[d + i] += src[s + i] * w;
+                        }
+                    }
+                }
+            }
+        }
+        _ => {
+            let plane = nu * nv;
+            for r in 0..nw {
+                let row = &m[r * nw..(r + 1) * nw];
+                let d = plane * r;
+                for t in 0..plane {
+                    dst[d + t] = V3::zeros();
+                }
+                for (c, &w) in row.iter().enumerate() {
+                    if w == 0.0 {
+                        continue;
+                    }
+                    let s = plane * c;
+                    for t in 0..plane {
+                        dst[d + t] += src[s + t] * w;
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl Muscle {
+    /// Builds a muscle at rest from a model and a configuration.
+    ///
+    /// # Failures
+    /// [`MechanicsError`] for an invalid configuration, a model whose origin/insertion are not
+    /// the two u faces, a tendon edge not adjacent to the insertion face, or fibres in no group.
+    pub fn new(model: &MuscleModel, config: &MechanicsConfig) -> Result<Self, MechanicsError> {
+        config.validate()?;
+        let solid = model.solid.clone();
+        let size = solid.size();
+        let [nu, nv, nw] = size;
+        let n = nu * nv * nw;
+        let idx = |i: usize, j: usize, k: usize| i + nu * (j + nv * k);
+        if !matches!((model.origin, model.insertion), (Face::U0, Face::U1) | (Face::U1, Face::U0)) {
+            return Err(MechanicsError::Model(format!(
+                "origin and insertion must be the fibre-end faces U0 and U1 (got {:?} and {:?})",
+                model.origin, model.insertion
+            )));
+        }
+        let edge = config.insertion.tendon_edge;
+        if edge.axis() == 0 {
+            return Err(MechanicsError::Config(ConfigError {
+                field: "insertion.tendon_edge".into(),
+                value: format!("{edge:?}"),
+                requirement: "must be a V or W face (an edge of the insertion face)".into(),
+            }));
+        }
+        let coll = Collocation::new(solid.knots())?;
+        let params = coll.params().clone();
+        let inv = [0, 1, 2].map(|a| dense(&coll.inverses()[a]));
+        let inv_t = [0, 1, 2].map(|a| transpose(&inv[a], size[a]));
+        let volume_op = VolumeIntegrator::new(&solid);
+        let rest_volume = volume_op.volume(solid.points());
+        if !(rest_volume > 0.0) {
+            return Err(MechanicsError::Model(format!("rest volume {rest_volume:e} m³ is not positive")));
+        }
+        // rest spatial points
+        let mut rest_x = solid.points().to_vec();
+        coll.apply_in_place(&mut rest_x);
+
+        // lumped masses from parameter cells
+        let cells: [Vec<(f64, f64)>; 3] = [0, 1, 2].map(|a| {
+            let p = &params[a];
+            (0..p.len())
+                .map(|i| {
+                    let lo = if i == 0 { 0.0 } else { 0.5 * (p[i - 1] + p[i]) };
+                    let hi = if i + 1 == p.len() { 1.0 } else { 0.5 * (p[i] + p[i + 1]) };
+                    (lo, hi)
+                })
+                .collect()
+        });
+        let (gx, gw) = gauss_legendre(4);
+        let mut cell_volume = vec![0.0; n];
+        for k in 0..nw {
+            for j in 0..nv {
+                for i in 0..nu {
+                    let (cu, cv, cw) = (cells[0][i], cells[1][j], cells[2][k]);
+                    let mut s = 0.0;
+                    for (a, wa) in gx.iter().zip(&gw) {
+                        let u = 0.5 * (cu.0 + cu.1) + 0.5 * (cu.1 - cu.0) * a;
+                        for (b, wb) in gx.iter().zip(&gw) {
+                            let v = 0.5 * (cv.0 + cv.1) + 0.5 * (cv.1 - cv.0) * b;
+                            for (c, wc) in gx.iter().zip(&gw) {
+                                let w = 0.5 * (cw.0 + cw.1) + 0.5 * (cw.1 - cw.0) * c;
+                                s += wa * wb * wc * solid.eval_jacobian(u, v, w).1.determinant();
+                            }
+                        }
+                    }
+                    cell_volume[idx(i, j, k)] = s * 0.125 * (cu.1 - cu.0) * (cv.1 - cv.0) * (cw.1 - cw.0);
+                }
+            }
+        }
+        let total: f64 = cell_volume.iter().sum();
+        if cell_volume.iter().any(|&c| !(c > 0.0)) {
+            return Err(MechanicsError::Model("a lattice cell has non-positive rest volume".into()));
+        }
+        for c in &mut cell_volume {
+            *c *= rest_volume / total;
+        }
+        let mass: Vec<f64> = cell_volume.iter().map(|c| c * config.density).collect();
+
+        // boundary conditions
+        let origin_layer = model.origin.layer(size);
+        let insertion_layer = model.insertion.layer(size);
+        let edge_layer = edge.layer(size);
+        let mut dof = vec![Dof::Fixed; n];
+        let mut driven = Vec::new();
+        let mut origin_points = Vec::new();
+        for k in 0..nw {
+            for j in 0..nv {
+                for i in 0..nu {
+                    let p = idx(i, j, k);
+                    let on_edge = i == insertion_layer && [j, k][edge.axis() - 1] == edge_layer;
+                    dof[p] = if i == origin_layer {
+                        origin_points.push(p);
+                        Dof::Fixed
+                    } else if on_edge && config.insertion.mode != InsertionMode::Tendon {
+                        driven.push(p);
+                        Dof::Driven
+                    } else {
+                        Dof::Free(0)
+                    };
+                    if on_edge && config.insertion.mode == InsertionMode::Tendon {
+                        driven.push(p);
+                    }
+                }
+            }
+        }
+        let mut free = Vec::new();
+        for (p, d) in dof.iter_mut().enumerate() {
+            if let Dof::Free(f) = d {
+                *f = free.len();
+                free.push(p);
+            }
+        }
+        let centroid = |pts: &[usize]| pts.iter().map(|&p| rest_x[p]).sum::<V3>() / pts.len() as f64;
+        let axis = centroid(&driven) - centroid(&origin_points);
+        let rest_mtl = axis.norm();
+        let line_of_action = axis / rest_mtl;
+
+        // connective tissue links: the three axes and the three face diagonals
+        let mut links = Vec::new();
+        let families: [&[[usize; 3]]; 6] = [
+            &[[1, 0, 0]],
+            &[[0, 1, 0]],
+            &[[0, 0, 1]],
+            &[[1, 1, 0], [1, 0, 0]],
+            &[[1, 0, 1], [1, 0, 0]],
+            &[[0, 1, 1], [0, 1, 0]],
+        ];
+        let push_family = |links: &mut Vec<Link>, pairs: Vec<(usize, usize)>, energy_volume: f64, modulus: f64, tau: f64| {
+            let share = energy_volume / pairs.len().max(1) as f64;
+            for (a, b) in pairs {
+                let rest = (rest_x[b] - rest_x[a]).norm();
+                let k = modulus * share / (rest * rest);
+                links.push(Link { a, b, rest, k, c: k * tau });
+            }
+        };
+        for fam in families {
+            let mut pairs = Vec::new();
+            let d = fam[0];
+            for k in 0..nw.saturating_sub(d[2]) {
+                for j in 0..nv.saturating_sub(d[1]) {
+                    for i in 0..nu.saturating_sub(d[0]) {
+                        pairs.push((idx(i, j, k), idx(i + d[0], j + d[1], k + d[2])));
+                        if fam.len() == 2 {
+                            // the crossing diagonal of the same cell face
+                            let e = fam[1];
+                            let (a, b) = (idx(i + e[0], j + e[1], k + e[2]), idx(i + d[0] - e[0], j + d[1] - e[1], k + d[2] - e[2]));
+                            pairs.push((a, b));
+                        }
+                    }
+                }
+            }
+            push_family(&mut links, pairs, rest_volume, config.tissue.youngs_modulus, config.tissue.damping_time);
+        }
+        // aponeurosis sheets on the U faces listed in the model (the fixed origin face needs none)
+        if config.aponeurosis.enabled {
+            for face in &model.aponeuroses {
+                if face.axis() != 0 {
+                    return Err(MechanicsError::Model(format!("aponeurosis face {face:?}: only the fibre-end faces U0/U1 are supported")));
+                }
+                let layer = face.layer(size);
+                if layer == origin_layer {
+                    continue;
+                }
+                let mut area = 0.0;
+                for k in 0..nw - 1 {
+                    for j in 0..nv - 1 {
+                        let (a, b, c, d) = (idx(layer, j, k), idx(layer, j + 1, k), idx(layer, j, k + 1), idx(layer, j + 1, k + 1));
+                        area += 0.5 * ((rest_x[b] - rest_x[a]).cross(&(rest_x[c] - rest_x[a])).norm()
+                            + (rest_x[b] - rest_x[d]).cross(&(rest_x[c] - rest_x[d])).norm());
+                    }
+                }
+                let sheet = area * config.aponeurosis.thickness;
+                let mut along_v = Vec::new();
+                let mut along_w = Vec::new();
+                let mut diag = Vec::new();
+                for k in 0..nw {
+                    for j in 0..nv {
+                        if j + 1 < nv {
+                            along_v.push((idx(layer, j, k), idx(layer, j + 1, k)));
+                        }
+                        if k + 1 < nw {
+                            along_w.push((idx(layer, j, k), idx(layer, j, k + 1)));
+                        }
+                        if j + 1 < nv && k + 1 < nw {
+                            diag.push((idx(layer, j, k), idx(layer, j + 1, k + 1)));
+                            diag.push((idx(layer, j + 1, k), idx(layer, j, k + 1)));
+                        }
+                    }
+                }
+                for fam in [along_v, along_w, diag] {
+                    push_family(&mut links, fam, sheet, config.aponeurosis.youngs_modulus, config.aponeurosis.damping_time);
+                }
+            }
+        }
+
+        // fibre quadrature: x'(u) = Σ_i G[node][i] x_i with G = N'(u) B_u⁻¹
+        let kv_u = &solid.knots()[0];
+        let pu = kv_u.degree();
+        let (fx, fw) = gauss_legendre(6);
+        let br = kv_u.distinct_breakpoints();
+        let mut fibre_nodes = Vec::new();
+        let derivative_row = |u: f64| -> Vec<f64> {
+            let b = kv_u.basis_ders(u, 1);
+            let first = b.first(pu);
+            let mut row = vec![0.0; nu];
+            for a in 0..=pu {
+                for (i, r) in row.iter_mut().enumerate() {
+                    *r += b.values[1][a] * inv[0][(first + a) * nu + i];
+                }
+            }
+            row
+        };
+        for s in 0..br.len() - 1 {
+            let (m, r) = (0.5 * (br[s] + br[s + 1]), 0.5 * (br[s + 1] - br[s]));
+            for (xi, wi) in fx.iter().zip(&fw) {
+                fibre_nodes.push((wi * r, derivative_row(m + r * xi)));
+            }
+        }
+        let end_row = derivative_row(if origin_layer == 0 { 0.0 } else { 1.0 });
+        // face tangents at the sampling grid: P = N'(params) B⁻¹ per face axis
+        let face_rows = |a: usize| -> Vec<f64> {
+            let kv = &solid.knots()[a];
+            let na = size[a];
+            let mut out = vec![0.0; na * na];
+            for (r, &t) in params[a].iter().enumerate() {
+                let b = kv.basis_ders(t, 1);
+                let first = b.first(kv.degree());
+                for d in 0..=kv.degree() {
+                    for c in 0..na {
+                        out[r * na + c] += b.values[1][d] * inv[a][(first + d) * na + c];
+                    }
+                }
+            }
+            out
+        };
+        let (face_dv, face_dw) = (face_rows(1), face_rows(2));
+
+        // groups
+        let group_cfg = if config.groups.is_empty() {
+            vec![crate::mechanics::GroupConfig {
+                name: if model.region.is_empty() { "all".into() } else { model.region.clone() },
+                v: [0.0, 1.0],
+                w: [0.0, 1.0],
+            }]
+        } else {
+            config.groups.clone()
+        };
+        let in_range = |r: [f64; 2], t: f64| t >= r[0] && (t < r[1] || (r[1] >= 1.0 && t <= 1.0));
+
+        // fibres
+        let mut fibres = Vec::with_capacity(nv * nw);
+        let mut fibre_len = Vec::with_capacity(nv * nw);
+        let mut scratch_tangents = vec![V3::zeros(); fibre_nodes.len()];
+        for k in 0..nw {
+            for j in 0..nv {
+                let base = idx(0, j, k);
+                let (len, _) = fibre_length(&fibre_nodes, &rest_x[base..base + nu], &rest_x[base..base + nu], &mut scratch_tangents);
+                let vol_share: f64 = (0..nu).map(|i| cell_volume[base + i]).sum();
+                let group = group_cfg
+                    .iter()
+                    .position(|g| in_range(g.v, params[1][j]) && in_range(g.w, params[2][k]))
+                    .ok_or_else(|| {
+                        MechanicsError::Config(ConfigError {
+                            field: "groups".into(),
+                            value: format!("fibre (j={j}, k={k}) at (v,w) = ({:.3}, {:.3})", params[1][j], params[2][k]),
+                            requirement: "every fibre must fall in a group's v and w ranges".into(),
+                        })
+                    })?;
+                let hill = HillFibre::new(HillParameters {
+                    max_isometric_force: config.specific_tension * vol_share / len,
+                    optimal_length: len,
+                    max_contraction_velocity: config.max_contraction_velocity,
+                    damping: config.fibre_damping,
+                    ..Default::default()
+                })?;
+                fibres.push(Fibre { base, j, k, hill, group });
+                fibre_len.push(len);
+            }
+        }
+
+        // implicit couplings: links, plus fibre chains bounding each fibre's stiffness and damping
+        let mut couplings: Vec<Coupling> = links.iter().map(|l| Coupling { a: l.a, b: l.b, kw: l.k, cw: l.c }).collect();
+        const FV_SLOPE_MAX: f64 = 2.62; // max of f_V'(ṽ) = |d1 d2|
+        for f in &fibres {
+            let p = f.hill.params();
+            let segs = (nu - 1) as f64;
+            let k_max = 4.0 * p.max_isometric_force / p.optimal_length;
+            let c_max = p.max_isometric_force * (FV_SLOPE_MAX + p.damping) / (p.max_contraction_velocity * p.optimal_length);
+            for i in 0..nu - 1 {
+                couplings.push(Coupling { a: f.base + i, b: f.base + i + 1, kw: segs * k_max, cw: segs * c_max });
+            }
+        }
+        let tendon_k = if config.insertion.mode == InsertionMode::Tendon { config.insertion.tendon_stiffness / driven.len() as f64 } else { 0.0 };
+        let h = config.dt;
+        let nf = free.len();
+        let free_of = |p: usize| if let Dof::Free(f) = dof[p] { Some(f) } else { None };
+        let mut bw = 0;
+        for c in &couplings {
+            if let (Some(a), Some(b)) = (free_of(c.a), free_of(c.b)) {
+                bw = bw.max(a.abs_diff(b));
+            }
+        }
+        let w = bw + 1;
+        let mut band = vec![0.0; nf * w];
+        for (f, &p) in free.iter().enumerate() {
+            band[f * w] = mass[p] * (1.0 + h * config.mass_damping);
+        }
+        if tendon_k > 0.0 {
+            for &p in &driven {
+                if let Some(f) = free_of(p) {
+                    band[f * w] += h * h * tendon_k;
+                }
+            }
+        }
+        for c in &couplings {
+            let g = h * c.cw + h * h * c.kw;
+            let (fa, fb) = (free_of(c.a), free_of(c.b));
+            if let Some(a) = fa {
+                band[a * w] += g;
+            }
+            if let Some(b) = fb {
+                band[b * w] += g;
+            }
+            if let (Some(a), Some(b)) = (fa, fb) {
+                let (hi, lo) = if a > b { (a, b) } else { (b, a) };
+                band[hi * w + (hi - lo)] -= g;
+            }
+        }
+        let system = BandedCholesky::factor(nf, bw, &band)
+            .map_err(|row| MechanicsError::Model(format!("system matrix not positive definite at free point {row}")))?;
+
+        let nfib = fibres.len();
+        let ngroups = group_cfg.len();
+        let min_a = config.activation.min_activation;
+        let mut m = Self {
+            model: model.clone(),
+            config: config.clone(),
+            size,
+            group_names: group_cfg.into_iter().map(|g| g.name).collect(),
+            inv,
+            inv_t,
+            volume_op,
+            tangents: vec![V3::zeros(); nfib * fibre_nodes.len()],
+            fibre_nodes,
+            end_row,
+            origin_layer,
+            insertion_layer,
+            face_dv,
+            face_dw,
+            mass,
+            rest_x: rest_x.clone(),
+            dof,
+            free,
+            driven,
+            origin_points,
+            links,
+            couplings,
+            fibres,
+            system,
+            volume_stiffness: config.volume.bulk_modulus / rest_volume,
+            rest_volume,
+            line_of_action,
+            rest_mtl,
+            tendon_k,
+            activation_dynamics: config.activation,
+            x: rest_x,
+            v: vec![V3::zeros(); n],
+            excitation: vec![0.0; ngroups],
+            activation: vec![min_a; nfib],
+            length_override: None,
+            offset: 0.0,
+            time: 0.0,
+            steps: 0,
+            solid,
+            grad_q: vec![V3::zeros(); n],
+            grad_x: vec![V3::zeros(); n],
+            volume: rest_volume,
+            fibre_len,
+            fibre_vel: vec![0.0; nfib],
+            fibre_tension: vec![0.0; nfib],
+            base_force: vec![V3::zeros(); n],
+            total_force: vec![V3::zeros(); n],
+            elastic_energy: 0.0,
+            s1: vec![V3::zeros(); n],
+            s2: vec![V3::zeros(); n],
+            rhs: vec![V3::zeros(); nf],
+            gf: vec![V3::zeros(); nf],
+            backup_x: vec![V3::zeros(); n],
+            backup_v: vec![V3::zeros(); n],
+            state: MuscleState {
+                lattice_size: size,
+                degrees: model.solid.degrees(),
+                control_points: vec![V3::zeros(); n],
+                fibres: vec![FibreState::default(); nfib],
+                rest_volume,
+                ..Default::default()
+            },
+        };
+        m.reset();
+        Ok(m)
+    }
+
+    /// The bundled soleus with the default configuration.
+    pub fn bundled_soleus() -> Self {
+        Self::new(&MuscleModel::bundled_soleus(), &MechanicsConfig::default()).expect("bundled soleus builds")
+    }
+
+    /// Back to rest: rest positions, zero velocity, minimum activation, zero excitation, time 0.
+    pub fn reset(&mut self) {
+        self.x.copy_from_slice(&self.rest_x);
+        self.v.iter_mut().for_each(|v| *v = V3::zeros());
+        self.excitation.iter_mut().for_each(|e| *e = 0.0);
+        let a = self.activation_dynamics.min_activation;
+        self.activation.iter_mut().for_each(|x| *x = a);
+        self.length_override = None;
+        self.offset = 0.0;
+        self.time = 0.0;
+        self.steps = 0;
+        self.update_geometry();
+        self.update_fibre_forces();
+        self.update_base_forces();
+        self.combine_forces();
+        self.fill_state();
+    }
+
+    /// Time step (s).
+    pub fn dt(&self) -> f64 {
+        self.config.dt
+    }
+    /// The model.
+    pub fn model(&self) -> &MuscleModel {
+        &self.model
+    }
+    /// The configuration.
+    pub fn config(&self) -> &MechanicsConfig {
+        &self.config
+    }
+    /// The solid with the current control points.
+    pub fn current_solid(&self) -> &BSplineSolid {
+        &self.solid
+    }
+    /// Excitation group names.
+    pub fn group_names(&self) -> &[String] {
+        &self.group_names
+    }
+    /// Number of fibres.
+    pub fn fibre_count(&self) -> usize {
+        self.fibres.len()
+    }
+    /// Group of a fibre.
+    pub fn fibre_group(&self, fibre: usize) -> usize {
+        self.fibres[fibre].group
+    }
+    /// (v, w) seed parameters of a fibre.
+    pub fn fibre_params(&self, fibre: usize) -> (f64, f64) {
+        let f = &self.fibres[fibre];
+        (self.solid.knots()[1].basis_maxima()[f.j], self.solid.knots()[2].basis_maxima()[f.k])
+    }
+    /// The Hill model of a fibre.
+    pub fn fibre_model(&self, fibre: usize) -> &HillFibre {
+        &self.fibres[fibre].hill
+    }
+    /// Rest muscle–tendon length (origin-face centroid to tendon-edge centroid, m).
+    pub fn rest_muscle_tendon_length(&self) -> f64 {
+        self.rest_mtl
+    }
+    /// Current excitation per group.
+    pub fn excitations(&self) -> &[f64] {
+        &self.excitation
+    }
+
+    /// Sets every group's excitation. NaN counts as 0; values are clamped to [0, 1].
+    pub fn set_excitation(&mut self, e: f64) {
+        let e = if e.is_nan() { 0.0 } else { e.clamp(0.0, 1.0) };
+        self.excitation.iter_mut().for_each(|x| *x = e);
+    }
+
+    /// Sets one excitation per group (same rules as [`Muscle::set_excitation`]).
+    ///
+    /// # Failures
+    /// [`MechanicsError::GroupCount`] for a wrong number of values; nothing changes then.
+    pub fn set_group_excitations(&mut self, values: &[f64]) -> Result<(), MechanicsError> {
+        if values.len() != self.excitation.len() {
+            return Err(MechanicsError::GroupCount { expected: self.excitation.len(), got: values.len(), names: self.group_names.join(", ") });
+        }
+        for (x, &e) in self.excitation.iter_mut().zip(values) {
+            *x = if e.is_nan() { 0.0 } else { e.clamp(0.0, 1.0) };
+        }
+        Ok(())
+    }
+
+    /// Sets the excitation of a named group.
+    ///
+    /// # Failures
+    /// [`MechanicsError::UnknownGroup`].
+    pub fn set_group_excitation(&mut self, name: &str, e: f64) -> Result<(), MechanicsError> {
+        let g = self.group_names.iter().position(|n| n == name).ok_or_else(|| MechanicsError::UnknownGroup(name.into()))?;
+        self.excitation[g] = if e.is_nan() { 0.0 } else { e.clamp(0.0, 1.0) };
+        Ok(())
+    }
+
+    /// Prescribes the muscle–tendon length (m) from now on (prescribed and tendon modes);
+    /// overrides the configured trajectory. Ignored in isometric mode.
+    pub fn set_muscle_tendon_length(&mut self, length: f64) {
+        if length.is_finite() {
+            self.length_override = Some(length);
+        }
+    }
+
+    /// The state after the last step.
+    pub fn state(&self) -> &MuscleState {
+        &self.state
+    }
+
+    /// The current curve of a fibre sampled at `samples` ≥ 2 points.
+    pub fn fibre_polyline(&self, fibre: usize, samples: usize) -> Vec<V3> {
+        let (v, w) = self.fibre_params(fibre);
+        let s = samples.max(2);
+        (0..s).map(|t| self.solid.eval(t as f64 / (s - 1) as f64, v, w)).collect()
+    }
+
+    fn target_offset(&self, t: f64) -> f64 {
+        match self.config.insertion.mode {
+            InsertionMode::Isometric => 0.0,
+            _ => match self.length_override {
+                Some(l) => l - self.rest_mtl,
+                None => self.config.length_change_at(t),
+            },
+        }
+    }
+
+    /// Advances by one time step.
+    ///
+    /// # Failures
+    /// [`StepError`] on blow-up (NaN, inverted lattice, absurd volume or fibre length); the
+    /// muscle is rolled back to its previous state, which stays valid.
+    pub fn step(&mut self) -> Result<&MuscleState, StepError> {
+        let h = self.config.dt;
+        for (a, f) in self.activation.iter_mut().zip(&self.fibres) {
+            *a = self.activation_dynamics.step(*a, self.excitation[f.group], h);
+        }
+        self.update_fibre_forces();
+        self.combine_forces();
+        self.backup_x.copy_from_slice(&self.x);
+        self.backup_v.copy_from_slice(&self.v);
+
+        // kinematics of the driven insertion points at t + h
+        let new_offset = self.target_offset(self.time + h);
+        let driven_velocity = self.line_of_action * ((new_offset - self.offset) / h);
+        let alpha = self.config.mass_damping;
+        // D̂ v on the right-hand side, all points (fixed ones have v = 0)
+        for (f, &p) in self.free.iter().enumerate() {
+            self.rhs[f] = self.v[p] * (self.mass[p] * (1.0 + h * alpha)) + self.total_force[p] * h;
+        }
+        let driven_kinematic = self.config.insertion.mode != InsertionMode::Tendon;
+        for c in &self.couplings {
+            let dv = self.v[c.a] - self.v[c.b];
+            let g = h * c.cw + h * h * c.kw;
+            match (self.dof[c.a], self.dof[c.b]) {
+                (Dof::Free(a), Dof::Free(b)) => {
+                    self.rhs[a] += dv * (h * c.cw);
+                    self.rhs[b] -= dv * (h * c.cw);
+                }
+                (Dof::Free(a), other) => {
+                    self.rhs[a] += dv * (h * c.cw);
+                    if other == Dof::Driven && driven_kinematic {
+                        self.rhs[a] += driven_velocity * g;
+                    }
+                }
+                (other, Dof::Free(b)) => {
+                    self.rhs[b] -= dv * (h * c.cw);
+                    if other == Dof::Driven && driven_kinematic {
+                        self.rhs[b] += driven_velocity * g;
+                    }
+                }
+                _ => {}
+            }
+        }
+        // mass damping is α M v: the α part of the diagonal was added to rhs via (1 + hα) above
+        self.system.solve_in_place(&mut self.rhs);
+        if self.config.volume.enabled {
+            // Sherman–Morrison for the rank-one volume Jacobian h² k g gᵀ
+            for (f, &p) in self.free.iter().enumerate() {
+                self.gf[f] = self.grad_x[p];
+            }
+            let mut s = 0.0;
+            for (f, &p) in self.free.iter().enumerate() {
+                s += self.grad_x[p].dot(&self.rhs[f]);
+            }
+            self.system.solve_in_place(&mut self.gf);
+            let mut gy = 0.0;
+            for (f, &p) in self.free.iter().enumerate() {
+                gy += self.grad_x[p].dot(&self.gf[f]);
+            }
+            let hk = h * h * self.volume_stiffness;
+            let coef = hk * s / (1.0 + hk * gy);
+            for (r, g) in self.rhs.iter_mut().zip(&self.gf) {
+                *r -= g * coef;
+            }
+        }
+        for (f, &p) in self.free.iter().enumerate() {
+            self.v[p] = self.rhs[f];
+            self.x[p] += self.rhs[f] * h;
+        }
+        if driven_kinematic {
+            for &p in &self.driven {
+                self.v[p] = driven_velocity;
+                self.x[p] = self.rest_x[p] + self.line_of_action * new_offset;
+            }
+        }
+        self.offset = new_offset;
+        self.time += h;
+        self.steps += 1;
+
+        if let Err(e) = self.check_and_update() {
+            self.x.copy_from_slice(&self.backup_x);
+            self.v.copy_from_slice(&self.backup_v);
+            self.time -= h;
+            self.steps -= 1;
+            self.update_geometry();
+            self.update_fibre_forces();
+            self.update_base_forces();
+            self.combine_forces();
+            self.fill_state();
+            return Err(e);
+        }
+        Ok(&self.state)
+    }
+
+    fn check_and_update(&mut self) -> Result<(), StepError> {
+        let step = self.steps;
+        if !self.x.iter().chain(&self.v).all(|p| p.iter().all(|c| c.is_finite())) {
+            return Err(StepError::NonFinite { step, what: "positions or velocities" });
+        }
+        if let Some(cell) = self.first_inverted_cell() {
+            return Err(StepError::Inverted { step, cell });
+        }
+        self.update_geometry();
+        let rel = (self.volume - self.rest_volume) / self.rest_volume;
+        if !rel.is_finite() || rel.abs() > 0.5 {
+            return Err(StepError::OutOfRange { step, what: "relative volume error", value: rel });
+        }
+        for (f, &l) in self.fibres.iter().zip(&self.fibre_len) {
+            let ln = l / f.hill.params().optimal_length;
+            if !(0.2..=2.5).contains(&ln) {
+                return Err(StepError::OutOfRange { step, what: "normalised fibre length", value: ln });
+            }
+        }
+        self.update_fibre_forces();
+        self.update_base_forces();
+        self.combine_forces();
+        self.fill_state();
+        if !self.state.force.iter().all(|c| c.is_finite()) || !self.state.potential_energy.is_finite() {
+            return Err(StepError::NonFinite { step, what: "forces" });
+        }
+        Ok(())
+    }
+
+    /// Sign check of each grid cell's corner triple products (cheap inversion test).
+    fn first_inverted_cell(&self) -> Option<[usize; 3]> {
+        let [nu, nv, nw] = self.size;
+        let idx = |i: usize, j: usize, k: usize| i + nu * (j + nv * k);
+        for k in 0..nw - 1 {
+            for j in 0..nv - 1 {
+                for i in 0..nu - 1 {
+                    let o = self.x[idx(i, j, k)];
+                    let a = self.x[idx(i + 1, j, k)] - o;
+                    let b = self.x[idx(i, j + 1, k)] - o;
+                    let c = self.x[idx(i, j, k + 1)] - o;
+                    let e = self.x[idx(i + 1, j + 1, k + 1)];
+                    let a2 = e - self.x[idx(i, j + 1, k + 1)];
+                    let b2 = e - self.x[idx(i + 1, j, k + 1)];
+                    let c2 = e - self.x[idx(i + 1, j + 1, k)];
+                    if a.dot(&b.cross(&c)) <= 0.0 || a2.dot(&b2.cross(&c2)) <= 0.0 {
+                        return Some([i, j, k]);
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// q = B⁻¹ x, V, ∇V, fibre lengths and velocities at the current x, v.
+    fn update_geometry(&mut self) {
+        let size = self.size;
+        apply_axis(size, 0, &self.inv[0], &self.x, &mut self.s1);
+        apply_axis(size, 1, &self.inv[1], &self.s1, &mut self.s2);
+        apply_axis(size, 2, &self.inv[2], &self.s2, self.solid.points_mut());
+        self.volume = self.volume_op.volume_gradient(self.solid.points(), &mut self.grad_q);
+        // ∇_x V = B⁻ᵀ ∇_q V
+        apply_axis(size, 2, &self.inv_t[2], &self.grad_q, &mut self.s1);
+        apply_axis(size, 1, &self.inv_t[1], &self.s1, &mut self.s2);
+        apply_axis(size, 0, &self.inv_t[0], &self.s2, &mut self.grad_x);
+        let nu = size[0];
+        let nodes = self.fibre_nodes.len();
+        for (f, fib) in self.fibres.iter().enumerate() {
+            let range = fib.base..fib.base + nu;
+            let (l, ldot) = fibre_length(&self.fibre_nodes, &self.x[range.clone()], &self.v[range], &mut self.tangents[f * nodes..(f + 1) * nodes]);
+            self.fibre_len[f] = l;
+            self.fibre_vel[f] = ldot;
+        }
+    }
+
+    fn update_fibre_forces(&mut self) {
+        for (f, fib) in self.fibres.iter().enumerate() {
+            let ff = fib.hill.forces(self.fibre_len[f], self.fibre_vel[f], self.activation[f]);
+            self.fibre_tension[f] = ff.total();
+            let st = &mut self.state.fibres[f];
+            st.active_force = ff.active;
+            st.passive_force = ff.passive();
+        }
+    }
+
+    /// Every force except the fibre tensions: links, volume, tendon, gravity; and elastic energy.
+    fn update_base_forces(&mut self) {
+        let g = V3::from(self.config.gravity);
+        let mut energy = 0.0;
+        let alpha = self.config.mass_damping;
+        for (p, f) in self.base_force.iter_mut().enumerate() {
+            // gravity and mass-proportional damping
+            *f = (g - self.v[p] * alpha) * self.mass[p];
+            energy -= self.mass[p] * g.dot(&self.x[p]);
+        }
+        for l in &self.links {
+            let d = self.x[l.b] - self.x[l.a];
+            let len = d.norm();
+            let e = d / len;
+            let stretch = len - l.rest;
+            let rate = e.dot(&(self.v[l.b] - self.v[l.a]));
+            let t = l.k * stretch + l.c * rate;
+            self.base_force[l.a] += e * t;
+            self.base_force[l.b] -= e * t;
+            energy += 0.5 * l.k * stretch * stretch;
+        }
+        if self.config.volume.enabled {
+            let dv = self.volume - self.rest_volume;
+            let s = -self.volume_stiffness * dv;
+            for (f, g) in self.base_force.iter_mut().zip(&self.grad_x) {
+                *f += g * s;
+            }
+            energy += 0.5 * self.volume_stiffness * dv * dv;
+        }
+        if self.tendon_k > 0.0 {
+            let anchor = self.line_of_action * self.target_offset(self.time);
+            for &p in &self.driven {
+                let d = self.x[p] - (self.rest_x[p] + anchor);
+                self.base_force[p] -= d * self.tendon_k;
+                energy += 0.5 * self.tendon_k * d.norm_squared();
+            }
+        }
+        for (f, fib) in self.fibres.iter().enumerate() {
+            energy += fib.hill.passive_energy(self.fibre_len[f]);
+        }
+        self.elastic_energy = energy;
+    }
+
+    /// total = base + fibre tensions (−F ∂L/∂x through the arc-length quadrature).
+    fn combine_forces(&mut self) {
+        self.total_force.copy_from_slice(&self.base_force);
+        let nu = self.size[0];
+        let nodes = self.fibre_nodes.len();
+        for (f, fib) in self.fibres.iter().enumerate() {
+            let t = self.fibre_tension[f];
+            for (n, (w, row)) in self.fibre_nodes.iter().enumerate() {
+                let dir = self.tangents[f * nodes + n] * (-t * w);
+                for i in 0..nu {
+                    self.total_force[fib.base + i] += dir * row[i];
+                }
+            }
+        }
+    }
+
+    fn fill_state(&mut self) {
+        let nu = self.size[0];
+        let [_, nv, _] = self.size;
+        let anchor = self.line_of_action * self.target_offset(self.time);
+        let s = &mut self.state;
+        s.step = self.steps;
+        s.time = self.time;
+        s.control_points.copy_from_slice(self.solid.points());
+        s.volume = self.volume;
+        s.volume_error = (self.volume - self.rest_volume) / self.rest_volume;
+        s.kinetic_energy = 0.5 * self.v.iter().zip(&self.mass).map(|(v, m)| m * v.norm_squared()).sum::<f64>();
+        s.potential_energy = self.elastic_energy;
+        // force on the insertion: what the muscle exerts on its tendon edge
+        s.force = if self.tendon_k > 0.0 {
+            self.driven.iter().map(|&p| (self.x[p] - self.rest_x[p] - anchor) * self.tendon_k).sum()
+        } else {
+            self.driven.iter().map(|&p| self.total_force[p]).sum()
+        };
+        let origin_c = self.origin_points.iter().map(|&p| self.x[p]).sum::<V3>() / self.origin_points.len() as f64;
+        let edge_c = self.driven.iter().map(|&p| self.x[p]).sum::<V3>() / self.driven.len() as f64;
+        s.muscle_tendon_length = (edge_c - origin_c).norm();
+        let io = self.origin_layer;
+        for (f, fib) in self.fibres.iter().enumerate() {
+            let st = &mut s.fibres[f];
+            st.length = self.fibre_len[f];
+            st.velocity = self.fibre_vel[f];
+            st.excitation = self.excitation[fib.group];
+            st.activation = self.activation[f];
+            // pennation at the origin aponeurosis: angle between the fibre tangent and the face plane
+            let mut t = V3::zeros();
+            for i in 0..nu {
+                t += self.x[fib.base + i] * self.end_row[i];
+            }
+            let (mut sv, mut sw) = (V3::zeros(), V3::zeros());
+            let (j, k) = (fib.j, fib.k);
+            for jj in 0..nv {
+                sv += self.x[io + nu * (jj + nv * k)] * self.face_dv[j * nv + jj];
+            }
+            let nw = self.size[2];
+            for kk in 0..nw {
+                sw += self.x[io + nu * (j + nv * kk)] * self.face_dw[k * nw + kk];
+            }
+            let n = sv.cross(&sw);
+            st.pennation = (t.dot(&n).abs() / (t.norm() * n.norm())).clamp(0.0, 1.0).asin();
+        }
+        let _ = self.insertion_layer;
+    }
+}
+
+/// Arc length and its rate of one fibre from its spatial points and velocities;
+/// writes the unit tangent at each quadrature node.
+fn fibre_length(nodes: &[(f64, Vec<f64>)], x: &[V3], v: &[V3], tangents: &mut [V3]) -> (f64, f64) {
+    let mut len = 0.0;
+    let mut rate = 0.0;
+    for ((w, row), t) in nodes.iter().zip(tangents.iter_mut()) {
+        let mut d = V3::zeros();
+        let mut dv = V3::zeros();
+        for (i, &g) in row.iter().enumerate() {
+            d += x[i] * g;
+            dv += v[i] * g;
+        }
+        let n = d.norm();
+        *t = d / n;
+        len += w * n;
+        rate += w * t.dot(&dv);
+    }
+    (len, rate)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn block() -> MuscleModel {
+        // a unipennate-like slanted block: fibres along u tilted 25° from the aponeuroses
+        let solid = BSplineSolid::from_box([5, 4, 6], [3, 3, 3], V3::zeros(), V3::new(1.0, 1.0, 1.0));
+        let tilt = 25f64.to_radians();
+        let solid = solid.map_points(|p| {
+            // u (x) is the fibre direction: thickness 15 mm across, shifted 15/tan along w
+            let thick = 0.015;
+            V3::new(p.x * thick, p.y * 0.04, p.z * 0.08 + p.x * thick / tilt.tan())
+        });
+        MuscleModel::new("block", "posterior", solid)
+    }
+
+    #[test]
+    fn rest_is_consistent() {
+        let m = Muscle::new(&block(), &MechanicsConfig::default()).unwrap();
+        let s = m.state();
+        let total_mass: f64 = m.mass.iter().sum();
+        assert!((total_mass - 1060.0 * s.rest_volume).abs() < 1e-12 * total_mass);
+        assert!(s.volume_error.abs() < 1e-14);
+        for f in &s.fibres {
+            assert!((f.pennation.to_degrees() - 25.0).abs() < 0.5, "{}", f.pennation.to_degrees());
+        }
+        // PCSA shares add up: Σ F_max L_opt = σ V0
+        let sum: f64 = (0..m.fibre_count()).map(|f| {
+            let p = m.fibre_model(f).params();
+            p.max_isometric_force * p.optimal_length
+        }).sum();
+        assert!((sum - 0.3e6 * s.rest_volume).abs() < 1e-9 * sum);
+    }
+
+    #[test]
+    fn deterministic() {
+        let run = || {
+            let mut m = Muscle::new(&block(), &MechanicsConfig::default()).unwrap();
+            m.set_excitation(1.0);
+            for _ in 0..100 {
+                m.step().unwrap();
+            }
+            m.state().clone()
+        };
+        assert_eq!(run(), run());
+    }
+}

@@ -1,1 +1,16 @@
-//! ros module (under construction).
+//! The ROS 2 Jazzy node (`myolattice node`) over ros2-client / RustDDS.
+//!
+//! The node is a thin adapter over the simulated muscle. Its pure parts are
+//! separate modules that are unit-tested without DDS:
+//! * [`args`]: `--ros-args` parsing, remaps, parameter files, name resolution;
+//! * [`input`]: activation-command validation, stale-input decay and counters.
+pub mod args;
+pub mod input;
+pub mod backend;
+mod real;
+pub mod markers;
+pub mod node;
+pub mod qos;
+pub mod settings;
+
+pub use node::{run, NodeError, NodeRunOptions};

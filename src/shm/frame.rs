@@ -338,7 +338,11 @@ pub fn check_header(h: &ShmFrameHeader, slice_len: usize) -> Result<ShmLayout, S
             h.fibres_offset as u64,
             layout.fibres_offset() as u64,
         ),
-        ("payload_len", h.payload_len as u64, layout.payload_len() as u64),
+        (
+            "payload_len",
+            h.payload_len as u64,
+            layout.payload_len() as u64,
+        ),
         ("layout_hash", h.layout_hash, layout.layout_hash()),
     ];
     for (field, found, expected) in checks {
@@ -513,7 +517,9 @@ mod tests {
         assert_eq!(check_header(&h, layout.payload_len()), Ok(layout));
         let mut bad = h;
         bad.n_fibres = 6;
-        assert!(check_header(&bad, 1000).unwrap_err().contains("payload_len"));
+        assert!(check_header(&bad, 1000)
+            .unwrap_err()
+            .contains("payload_len"));
         let mut bad = h;
         bad.layout_version = 2;
         assert!(check_header(&bad, 1000)

@@ -61,6 +61,7 @@
 //! myolattice::shm::remove_iceoryx_files(&config).unwrap();
 //! ```
 
+pub mod demo;
 mod frame;
 mod publisher;
 mod subscriber;
@@ -289,9 +290,14 @@ impl ShmConfig {
     pub(crate) fn node(
         &self,
         default_name: &str,
+        explicit_cleanup: bool,
     ) -> Result<iceoryx2::node::Node<iceoryx2::service::ipc_threadsafe::Service>, ShmError> {
         use iceoryx2::prelude::*;
-        let cfg = self.iceoryx_config()?;
+        let mut cfg = self.iceoryx_config()?;
+        if explicit_cleanup {
+            // The caller runs try_cleanup_dead_nodes itself and reports the count.
+            cfg.global.node.cleanup_dead_nodes_on_creation = false;
+        }
         let name = self.node_name.as_deref().unwrap_or(default_name);
         let node_name = NodeName::new(name).map_err(|e| ShmError::InvalidName {
             name: name.to_string(),
@@ -387,7 +393,10 @@ mod tests {
     #[test]
     fn service_names() {
         assert_eq!(service_name_for("", "n").unwrap(), "/n/shm_state");
-        assert_eq!(service_name_for("//a//b/", "n").unwrap(), "/a/b/n/shm_state");
+        assert_eq!(
+            service_name_for("//a//b/", "n").unwrap(),
+            "/a/b/n/shm_state"
+        );
         assert!(service_name_for("/a b", "n").is_err());
         assert!(service_name_for("/1a", "n").is_err());
         assert!(service_name_for("/a", "").is_err());

@@ -23,8 +23,11 @@ pub struct ShmPublisher {
     publisher: Publisher<Svc, [ShmWord], ShmFrameHeader>,
     notifier: Notifier<Svc>,
     _event: iceoryx2::service::port_factory::event::PortFactory<Svc>,
-    _service:
-        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [ShmWord], ShmFrameHeader>,
+    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+        Svc,
+        [ShmWord],
+        ShmFrameHeader,
+    >,
     node: Node<Svc>,
     layout: ShmLayout,
     service_name: String,
@@ -69,7 +72,7 @@ impl ShmPublisher {
         config.validate()?;
         let service = config.service_name.clone();
         let name = config.iceoryx_service_name()?;
-        let node = config.node("myolattice")?;
+        let node = config.node("myolattice", true)?;
         // A SIGKILLed predecessor leaves its node, ports and shm segments
         // behind; remove them before we register as the service's publisher.
         let cleanup = node.try_cleanup_dead_nodes();
@@ -146,9 +149,10 @@ impl ShmPublisher {
                 },
                 other => iox("create publisher", format!("{other:?}")),
             })?;
-        let notifier = event.notifier_builder().create().map_err(|e| {
-            iox("create notifier", format!("{e:?}"))
-        })?;
+        let notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(|e| iox("create notifier", format!("{e:?}")))?;
 
         Ok(ShmPublisher {
             publisher,
@@ -215,14 +219,14 @@ impl ShmPublisher {
         self.check(state, joint_torques)?;
         let layout = self.layout;
         let len = layout.payload_len();
-        let mut sample = self
-            .publisher
-            .loan_slice_uninit(len.max(1))
-            .map_err(|e| ShmError::Iceoryx {
-                service: self.service_name.clone(),
-                operation: "loan",
-                reason: format!("{e:?}"),
-            })?;
+        let mut sample =
+            self.publisher
+                .loan_slice_uninit(len.max(1))
+                .map_err(|e| ShmError::Iceoryx {
+                    service: self.service_name.clone(),
+                    operation: "loan",
+                    reason: format!("{e:?}"),
+                })?;
 
         let seq = self.sequence;
         {
@@ -276,7 +280,10 @@ impl ShmPublisher {
         })?;
         self.sequence += 1;
         if let Err(e) = self.notifier.notify() {
-            log::warn!("shm: event notification on {} failed: {e:?}", self.service_name);
+            log::warn!(
+                "shm: event notification on {} failed: {e:?}",
+                self.service_name
+            );
         }
         Ok(seq)
     }

@@ -90,7 +90,9 @@ impl ShmFrame {
             .control_points
             .extend(self.control_points().iter().map(Vector3::from));
         state.fibres.clear();
-        state.fibres.extend(self.fibres().iter().map(FibreState::from));
+        state
+            .fibres
+            .extend(self.fibres().iter().map(FibreState::from));
         state.force = Vector3::new(h.force[0], h.force[1], h.force[2]);
         state.muscle_tendon_length = h.muscle_tendon_length;
         state.volume = h.volume;
@@ -149,7 +151,9 @@ impl ShmSubscriber {
     pub fn new(config: &ShmConfig, expected: Option<&ShmLayout>) -> Result<Self, ShmError> {
         let service_name = config.service_name.clone();
         let name = config.iceoryx_service_name()?;
-        let node = config.node("myolattice_consumer")?;
+        let node = config.node("myolattice_consumer", true)?;
+        // Free the slots of consumers that were SIGKILLed.
+        let _ = node.try_cleanup_dead_nodes();
         let svc = service_name.clone();
         let service = node
             .service_builder(&name)
@@ -179,22 +183,17 @@ impl ShmSubscriber {
                 },
             })?;
         let max = service.static_config().max_subscribers();
-        let subscriber = service
-            .subscriber_builder()
-            .create()
-            .map_err(|e| match e {
-                SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
-                    ShmError::TooManyConsumers {
-                        service: svc.clone(),
-                        max,
-                    }
-                }
-                other => ShmError::Iceoryx {
-                    service: svc.clone(),
-                    operation: "create subscriber",
-                    reason: format!("{other:?}"),
-                },
-            })?;
+        let subscriber = service.subscriber_builder().create().map_err(|e| match e {
+            SubscriberCreateError::ExceedsMaxSupportedSubscribers => ShmError::TooManyConsumers {
+                service: svc.clone(),
+                max,
+            },
+            other => ShmError::Iceoryx {
+                service: svc.clone(),
+                operation: "create subscriber",
+                reason: format!("{other:?}"),
+            },
+        })?;
         let event = node
             .service_builder(&name)
             .event()

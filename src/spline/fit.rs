@@ -53,7 +53,9 @@ pub fn collocation_matrix(kv: &KnotVector, params: &[f64]) -> Mat<f64> {
 pub fn condition_number(m: &Mat<f64>) -> f64 {
     match m.singular_values() {
         Ok(s) if !s.is_empty() => {
-            let (mx, mn) = s.iter().fold((0.0f64, f64::INFINITY), |(a, b), &x| (a.max(x), b.min(x)));
+            let (mx, mn) = s
+                .iter()
+                .fold((0.0f64, f64::INFINITY), |(a, b), &x| (a.max(x), b.min(x)));
             if mn == 0.0 {
                 f64::INFINITY
             } else {
@@ -73,9 +75,14 @@ pub fn solve_dense(m: &Mat<f64>, rhs: &[Vector3<f64>]) -> Result<Vec<Vector3<f64
     let n = rhs.len();
     let b = Mat::<f64>::from_fn(n, 3, |r, c| rhs[r][c]);
     let x = m.partial_piv_lu().solve(&b);
-    let out: Vec<Vector3<f64>> = (0..n).map(|r| Vector3::new(x[(r, 0)], x[(r, 1)], x[(r, 2)])).collect();
+    let out: Vec<Vector3<f64>> = (0..n)
+        .map(|r| Vector3::new(x[(r, 0)], x[(r, 1)], x[(r, 2)]))
+        .collect();
     if out.iter().any(|v| !v.iter().all(|c| c.is_finite())) {
-        return Err(FitError::IllConditioned { axis: '?', condition: condition_number(m) });
+        return Err(FitError::IllConditioned {
+            axis: '?',
+            condition: condition_number(m),
+        });
     }
     Ok(out)
 }
@@ -127,15 +134,26 @@ impl Collocation {
         let conditions = [0, 1, 2].map(|a| condition_number(&matrices[a]));
         for a in 0..3 {
             if !(conditions[a] < 1e12) {
-                return Err(FitError::IllConditioned { axis: AXES[a], condition: conditions[a] });
+                return Err(FitError::IllConditioned {
+                    axis: AXES[a],
+                    condition: conditions[a],
+                });
             }
         }
         let inverses = [0, 1, 2].map(|a| {
             use faer::linalg::solvers::Solve;
             let n = matrices[a].nrows();
-            matrices[a].partial_piv_lu().solve(Mat::<f64>::identity(n, n))
+            matrices[a]
+                .partial_piv_lu()
+                .solve(Mat::<f64>::identity(n, n))
         });
-        Ok(Self { knots: knots.clone(), params, matrices, inverses, conditions })
+        Ok(Self {
+            knots: knots.clone(),
+            params,
+            matrices,
+            inverses,
+            conditions,
+        })
     }
 
     /// Sampling parameters (the basis maxima) per axis.
@@ -179,7 +197,13 @@ impl Collocation {
 
     /// Applies `m` (an n_a × n_a matrix) along axis `a` of a lattice-shaped array, in place.
     /// `line` is scratch of length ≥ n_a.
-    pub fn apply_along(size: [usize; 3], a: usize, m: &Mat<f64>, data: &mut [Vector3<f64>], line: &mut [Vector3<f64>]) {
+    pub fn apply_along(
+        size: [usize; 3],
+        a: usize,
+        m: &Mat<f64>,
+        data: &mut [Vector3<f64>],
+        line: &mut [Vector3<f64>],
+    ) {
         let n = size[a];
         let stride = [1, size[0], size[0] * size[1]][a];
         let lines = data.len() / n;
@@ -225,7 +249,10 @@ impl Collocation {
     ///
     /// # Failures
     /// [`FitError::NotFinite`] if a sample is NaN or infinite.
-    pub fn fit_solid(&self, f: impl Fn(f64, f64, f64) -> Vector3<f64>) -> Result<(BSplineSolid, FitReport), FitError> {
+    pub fn fit_solid(
+        &self,
+        f: impl Fn(f64, f64, f64) -> Vector3<f64>,
+    ) -> Result<(BSplineSolid, FitReport), FitError> {
         let grid = self.grid();
         let mut data = Vec::with_capacity(grid.len());
         for g in &grid {
@@ -243,7 +270,14 @@ impl Collocation {
             .zip(&samples)
             .map(|(g, x)| (solid.eval(g[0], g[1], g[2]) - x).norm())
             .fold(0.0, f64::max);
-        Ok((solid, FitReport { condition_number: self.condition_number(), axis_condition: self.conditions, max_sample_residual }))
+        Ok((
+            solid,
+            FitReport {
+                condition_number: self.condition_number(),
+                axis_condition: self.conditions,
+                max_sample_residual,
+            },
+        ))
     }
 }
 
@@ -258,7 +292,12 @@ pub fn fit_solid(
 ) -> Result<(BSplineSolid, FitReport), FitError> {
     let mut knots = Vec::with_capacity(3);
     for a in 0..3 {
-        knots.push(KnotVector::try_uniform(size[a], degrees[a]).map_err(|source| SolidError::Knots { axis: AXES[a], source })?);
+        knots.push(
+            KnotVector::try_uniform(size[a], degrees[a]).map_err(|source| SolidError::Knots {
+                axis: AXES[a],
+                source,
+            })?,
+        );
     }
     let knots: [KnotVector; 3] = knots.try_into().expect("three axes");
     Collocation::new(&knots)?.fit_solid(f)
@@ -270,7 +309,11 @@ mod tests {
 
     #[test]
     fn kronecker_solve_equals_full_solve() {
-        let kv = [KnotVector::uniform(4, 2), KnotVector::uniform(5, 3), KnotVector::uniform(3, 1)];
+        let kv = [
+            KnotVector::uniform(4, 2),
+            KnotVector::uniform(5, 3),
+            KnotVector::uniform(3, 1),
+        ];
         let c = Collocation::new(&kv).unwrap();
         let [nu, nv, nw] = c.size();
         let n = nu * nv * nw;
@@ -281,7 +324,9 @@ mod tests {
             let (a, b, cc) = (s % nu, (s / nu) % nv, s / (nu * nv));
             m[0][(i, a)] * m[1][(j, b)] * m[2][(k, cc)]
         });
-        let x: Vec<Vector3<f64>> = (0..n).map(|t| Vector3::new((t as f64).sin(), (t as f64 * 0.3).cos(), t as f64 * 0.01)).collect();
+        let x: Vec<Vector3<f64>> = (0..n)
+            .map(|t| Vector3::new((t as f64).sin(), (t as f64 * 0.3).cos(), t as f64 * 0.01))
+            .collect();
         let direct = solve_dense(&full, &x).unwrap();
         let mut fast = x.clone();
         c.solve_in_place(&mut fast);
@@ -299,23 +344,33 @@ mod tests {
 
     #[test]
     fn fit_interpolates_and_converges() {
-        let f = |u: f64, v: f64, w: f64| Vector3::new((2.0 * u).sin(), v * v + 0.3 * u, (w * 3.0).exp() * 0.1);
+        let f = |u: f64, v: f64, w: f64| {
+            Vector3::new((2.0 * u).sin(), v * v + 0.3 * u, (w * 3.0).exp() * 0.1)
+        };
         let mut errs = Vec::new();
         for n in [5usize, 9, 17] {
             let (solid, rep) = fit_solid([n, n, n], [3, 3, 3], f).unwrap();
             assert!(rep.max_sample_residual < 1e-12);
-            let e = (0..20).map(|t| {
-                let s = t as f64 / 19.0;
-                (solid.eval(s, 1.0 - s, 0.5 * s) - f(s, 1.0 - s, 0.5 * s)).norm()
-            }).fold(0.0, f64::max);
+            let e = (0..20)
+                .map(|t| {
+                    let s = t as f64 / 19.0;
+                    (solid.eval(s, 1.0 - s, 0.5 * s) - f(s, 1.0 - s, 0.5 * s)).norm()
+                })
+                .fold(0.0, f64::max);
             errs.push(e);
         }
-        assert!(errs[1] < errs[0] / 4.0 && errs[2] < errs[1] / 4.0, "{errs:?}");
+        assert!(
+            errs[1] < errs[0] / 4.0 && errs[2] < errs[1] / 4.0,
+            "{errs:?}"
+        );
     }
 
     #[test]
     fn nan_sample_is_reported() {
-        let e = fit_solid([4, 4, 4], [2, 2, 2], |u, _, _| Vector3::new(if u > 0.5 { f64::NAN } else { u }, 0.0, 0.0)).unwrap_err();
+        let e = fit_solid([4, 4, 4], [2, 2, 2], |u, _, _| {
+            Vector3::new(if u > 0.5 { f64::NAN } else { u }, 0.0, 0.0)
+        })
+        .unwrap_err();
         assert!(matches!(e, FitError::NotFinite { .. }));
     }
 }

@@ -63,7 +63,9 @@ pub enum KnotError {
         value: f64,
     },
     /// An interior knot repeats more than `p` times (the basis would be discontinuous).
-    #[error("interior knot {value} at index {index} has multiplicity {multiplicity} > degree {degree}")]
+    #[error(
+        "interior knot {value} at index {index} has multiplicity {multiplicity} > degree {degree}"
+    )]
     Multiplicity {
         /// Index of the first copy.
         index: usize,
@@ -107,7 +109,10 @@ impl TryFrom<KnotVectorRepr> for KnotVector {
 
 impl From<KnotVector> for KnotVectorRepr {
     fn from(k: KnotVector) -> Self {
-        KnotVectorRepr { degree: k.degree, knots: k.knots }
+        KnotVectorRepr {
+            degree: k.degree,
+            knots: k.knots,
+        }
     }
 }
 
@@ -148,7 +153,10 @@ impl KnotVector {
             return Err(KnotError::BadDegree(degree));
         }
         if control_count < degree + 1 {
-            return Err(KnotError::TooFewControlPoints { degree, count: control_count });
+            return Err(KnotError::TooFewControlPoints {
+                degree,
+                count: control_count,
+            });
         }
         let spans = control_count - degree;
         let mut knots = Vec::with_capacity(control_count + degree + 1);
@@ -181,14 +189,22 @@ impl KnotVector {
                 return Err(KnotError::NotFinite { index, value });
             }
             if index > 0 && value < knots[index - 1] {
-                return Err(KnotError::NotMonotone { index, value, previous: knots[index - 1] });
+                return Err(KnotError::NotMonotone {
+                    index,
+                    value,
+                    previous: knots[index - 1],
+                });
             }
         }
         let m = knots.len();
         for index in (0..order).chain(m - order..m) {
             let want = if index < order { 0.0 } else { 1.0 };
             if knots[index] != want {
-                return Err(KnotError::NotClamped { order, index, value: knots[index] });
+                return Err(KnotError::NotClamped {
+                    order,
+                    index,
+                    value: knots[index],
+                });
             }
         }
         let mut index = order;
@@ -202,7 +218,11 @@ impl KnotVector {
                 return Err(KnotError::Multiplicity {
                     index,
                     value,
-                    multiplicity: if value == 0.0 || value == 1.0 { multiplicity + order } else { multiplicity },
+                    multiplicity: if value == 0.0 || value == 1.0 {
+                        multiplicity + order
+                    } else {
+                        multiplicity
+                    },
                     degree,
                 });
             }
@@ -218,7 +238,10 @@ impl KnotVector {
     pub fn check_count(&self, control_count: usize) -> Result<(), KnotError> {
         let expected = control_count + self.degree + 1;
         if self.knots.len() != expected {
-            return Err(KnotError::WrongCount { expected, got: self.knots.len() });
+            return Err(KnotError::WrongCount {
+                expected,
+                got: self.knots.len(),
+            });
         }
         Ok(())
     }
@@ -319,7 +342,10 @@ impl KnotVector {
             }
             ndu[j][j] = saved;
         }
-        let mut out = BasisDers { span, values: [[0.0; MAX_ORDER]; 3] };
+        let mut out = BasisDers {
+            span,
+            values: [[0.0; MAX_ORDER]; 3],
+        };
         for j in 0..=p {
             out.values[0][j] = ndu[j][p];
         }
@@ -339,7 +365,11 @@ impl KnotVector {
                     d = a[s2][0] * ndu[rk as usize][pk];
                 }
                 let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
-                let j2 = if (r as isize - 1) <= pk as isize { kd - 1 } else { p - r };
+                let j2 = if (r as isize - 1) <= pk as isize {
+                    kd - 1
+                } else {
+                    p - r
+                };
                 for j in j1..=j2 {
                     let idx = (rk + j as isize) as usize;
                     a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
@@ -457,19 +487,41 @@ mod tests {
 
     #[test]
     fn rejects_bad_vectors() {
-        assert!(matches!(KnotVector::try_new(vec![0., 0., 0.5, 0.4, 1., 1.], 1), Err(KnotError::NotMonotone { index: 3, .. })));
-        assert!(matches!(KnotVector::try_new(vec![0., 0., f64::NAN, 1., 1.], 1), Err(KnotError::NotFinite { index: 2, .. })));
-        assert!(matches!(KnotVector::try_new(vec![0., 0.1, 0.5, 1., 1.], 1), Err(KnotError::NotClamped { index: 1, .. })));
-        assert!(matches!(KnotVector::try_new(vec![0., 0., 0.5, 0.5, 1., 1.], 1), Err(KnotError::Multiplicity { .. })));
-        assert!(matches!(KnotVector::try_uniform(3, 3), Err(KnotError::TooFewControlPoints { .. })));
-        assert!(matches!(KnotVector::try_uniform(3, 0), Err(KnotError::BadDegree(0))));
+        assert!(matches!(
+            KnotVector::try_new(vec![0., 0., 0.5, 0.4, 1., 1.], 1),
+            Err(KnotError::NotMonotone { index: 3, .. })
+        ));
+        assert!(matches!(
+            KnotVector::try_new(vec![0., 0., f64::NAN, 1., 1.], 1),
+            Err(KnotError::NotFinite { index: 2, .. })
+        ));
+        assert!(matches!(
+            KnotVector::try_new(vec![0., 0.1, 0.5, 1., 1.], 1),
+            Err(KnotError::NotClamped { index: 1, .. })
+        ));
+        assert!(matches!(
+            KnotVector::try_new(vec![0., 0., 0.5, 0.5, 1., 1.], 1),
+            Err(KnotError::Multiplicity { .. })
+        ));
+        assert!(matches!(
+            KnotVector::try_uniform(3, 3),
+            Err(KnotError::TooFewControlPoints { .. })
+        ));
+        assert!(matches!(
+            KnotVector::try_uniform(3, 0),
+            Err(KnotError::BadDegree(0))
+        ));
     }
 
     /// Cox–de Boor recursion, an independent definition of the basis.
     fn cox_de_boor(k: &[f64], i: usize, p: usize, u: f64) -> f64 {
         if p == 0 {
             let last = k[k.len() - 1];
-            return if (k[i] <= u && u < k[i + 1]) || (u == last && k[i] < u && k[i + 1] == last) { 1.0 } else { 0.0 };
+            return if (k[i] <= u && u < k[i + 1]) || (u == last && k[i] < u && k[i + 1] == last) {
+                1.0
+            } else {
+                0.0
+            };
         }
         let mut v = 0.0;
         if k[i + p] > k[i] {
@@ -483,7 +535,12 @@ mod tests {
 
     #[test]
     fn matches_cox_de_boor_and_finite_differences() {
-        for kv in [nonuniform(), KnotVector::uniform(7, 2), KnotVector::uniform(4, 1), KnotVector::uniform(9, 5)] {
+        for kv in [
+            nonuniform(),
+            KnotVector::uniform(7, 2),
+            KnotVector::uniform(4, 1),
+            KnotVector::uniform(9, 5),
+        ] {
             let p = kv.degree();
             for s in 0..=50 {
                 let u = s as f64 / 50.0 * 0.999 + 0.0005;
@@ -492,17 +549,29 @@ mod tests {
                 for r in 0..=p {
                     let i = first + r;
                     let exact = cox_de_boor(kv.knots(), i, p, u);
-                    assert!((b.values[0][r] - exact).abs() < 1e-12, "N_{i}({u}) {} vs {exact}", b.values[0][r]);
+                    assert!(
+                        (b.values[0][r] - exact).abs() < 1e-12,
+                        "N_{i}({u}) {} vs {exact}",
+                        b.values[0][r]
+                    );
                     let h = 1e-6;
-                    let fd = (cox_de_boor(kv.knots(), i, p, u + h) - cox_de_boor(kv.knots(), i, p, u - h)) / (2.0 * h);
+                    let fd = (cox_de_boor(kv.knots(), i, p, u + h)
+                        - cox_de_boor(kv.knots(), i, p, u - h))
+                        / (2.0 * h);
                     // skip points next to a knot where the derivative is discontinuous (p = 1)
                     if kv.knots().iter().all(|&t| (t - u).abs() > 2.0 * h) {
-                        assert!((b.values[1][r] - fd).abs() < 1e-5 * (1.0 + fd.abs()), "N'_{i}({u})");
+                        assert!(
+                            (b.values[1][r] - fd).abs() < 1e-5 * (1.0 + fd.abs()),
+                            "N'_{i}({u})"
+                        );
                         if p >= 2 {
                             let b_plus = kv.basis_ders_in_span(b.span, u + h, 1);
                             let b_minus = kv.basis_ders_in_span(b.span, u - h, 1);
                             let fd2 = (b_plus.values[1][r] - b_minus.values[1][r]) / (2.0 * h);
-                            assert!((b.values[2][r] - fd2).abs() < 1e-4 * (1.0 + fd2.abs()), "N''_{i}({u})");
+                            assert!(
+                                (b.values[2][r] - fd2).abs() < 1e-4 * (1.0 + fd2.abs()),
+                                "N''_{i}({u})"
+                            );
                         }
                     }
                 }
@@ -524,7 +593,10 @@ mod tests {
             }
             differs |= (u - grev[i]).abs() > 1e-3;
         }
-        assert!(differs, "peaks equal Greville abscissae for a non-uniform cubic");
+        assert!(
+            differs,
+            "peaks equal Greville abscissae for a non-uniform cubic"
+        );
         // quadratic on uniform knots: N_1 of [0,0,0,1/3,...] peaks where N_1' = 0
         let q = KnotVector::uniform(5, 2).basis_maxima();
         assert!(q.windows(2).all(|w| w[0] < w[1]));

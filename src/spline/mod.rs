@@ -7,7 +7,9 @@ pub mod quadrature;
 pub mod solid;
 pub mod volume;
 
-pub use fit::{collocation_matrix, condition_number, fit_solid, solve_dense, Collocation, FitError, FitReport};
+pub use fit::{
+    collocation_matrix, condition_number, fit_solid, solve_dense, Collocation, FitError, FitReport,
+};
 pub use knots::{BasisDers, KnotError, KnotVector, MAX_DEGREE};
 pub use quadrature::{gauss_legendre, integrate_adaptive};
 pub use solid::{BSplineSolid, SolidError};

@@ -65,10 +65,21 @@ pub fn integrate_adaptive(f: impl Fn(f64) -> f64, a: f64, b: f64, rel_tol: f64) 
     let (x, w) = gauss_legendre(10);
     let rule = |a: f64, b: f64| -> f64 {
         let (m, r) = (0.5 * (a + b), 0.5 * (b - a));
-        x.iter().zip(&w).map(|(xi, wi)| wi * f(m + r * xi)).sum::<f64>() * r
+        x.iter()
+            .zip(&w)
+            .map(|(xi, wi)| wi * f(m + r * xi))
+            .sum::<f64>()
+            * r
     };
     let whole = rule(a, b);
-    fn recurse(rule: &dyn Fn(f64, f64) -> f64, a: f64, b: f64, whole: f64, tol: f64, depth: u32) -> f64 {
+    fn recurse(
+        rule: &dyn Fn(f64, f64) -> f64,
+        a: f64,
+        b: f64,
+        whole: f64,
+        tol: f64,
+        depth: u32,
+    ) -> f64 {
         let m = 0.5 * (a + b);
         let (l, r) = (rule(a, m), rule(m, b));
         if depth >= 30 || (l + r - whole).abs() <= tol {
@@ -90,7 +101,11 @@ mod tests {
             assert!((w.iter().sum::<f64>() - 2.0).abs() < 1e-13);
             for deg in 0..2 * n {
                 let num: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(deg as i32)).sum();
-                let exact = if deg % 2 == 1 { 0.0 } else { 2.0 / (deg as f64 + 1.0) };
+                let exact = if deg % 2 == 1 {
+                    0.0
+                } else {
+                    2.0 / (deg as f64 + 1.0)
+                };
                 assert!((num - exact).abs() < 1e-13, "n={n} deg={deg}");
             }
         }

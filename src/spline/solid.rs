@@ -76,18 +76,42 @@ impl BSplineSolid {
     /// [`SolidError`] when a knot vector does not fit its control point count, or a
     /// control point is not finite.
     pub fn try_new(knots: [KnotVector; 3], points: Vec<Vector3<f64>>) -> Result<Self, SolidError> {
-        let size = [knots[0].control_count(), knots[1].control_count(), knots[2].control_count()];
+        let size = [
+            knots[0].control_count(),
+            knots[1].control_count(),
+            knots[2].control_count(),
+        ];
         let expected = size[0] * size[1] * size[2];
         if points.len() != expected {
-            return Err(SolidError::PointCount { expected, got: points.len(), nu: size[0], nv: size[1], nw: size[2] });
+            return Err(SolidError::PointCount {
+                expected,
+                got: points.len(),
+                nu: size[0],
+                nv: size[1],
+                nw: size[2],
+            });
         }
         for (index, p) in points.iter().enumerate() {
             if !p.iter().all(|c| c.is_finite()) {
-                let (i, j, k) = (index % size[0], (index / size[0]) % size[1], index / (size[0] * size[1]));
-                return Err(SolidError::NotFinite { index, i, j, k, point: [p.x, p.y, p.z] });
+                let (i, j, k) = (
+                    index % size[0],
+                    (index / size[0]) % size[1],
+                    index / (size[0] * size[1]),
+                );
+                return Err(SolidError::NotFinite {
+                    index,
+                    i,
+                    j,
+                    k,
+                    point: [p.x, p.y, p.z],
+                });
             }
         }
-        Ok(Self { knots, size, points })
+        Ok(Self {
+            knots,
+            size,
+            points,
+        })
     }
 
     /// A solid from knot vectors and control points.
@@ -100,7 +124,12 @@ impl BSplineSolid {
 
     /// An axis-aligned box `[lo, hi]` with uniform clamped knots; control points at the
     /// Greville abscissae, so the map is exactly affine.
-    pub fn from_box(size: [usize; 3], degrees: [usize; 3], lo: Vector3<f64>, hi: Vector3<f64>) -> Self {
+    pub fn from_box(
+        size: [usize; 3],
+        degrees: [usize; 3],
+        lo: Vector3<f64>,
+        hi: Vector3<f64>,
+    ) -> Self {
         let knots = [0, 1, 2].map(|a| KnotVector::uniform(size[a], degrees[a]));
         let g = [0, 1, 2].map(|a| knots[a].greville());
         let mut points = Vec::with_capacity(size.iter().product());
@@ -117,7 +146,11 @@ impl BSplineSolid {
 
     /// Applies `f` to every control point (e.g. a rigid motion).
     pub fn map_points(&self, f: impl Fn(&Vector3<f64>) -> Vector3<f64>) -> Self {
-        Self { knots: self.knots.clone(), size: self.size, points: self.points.iter().map(f).collect() }
+        Self {
+            knots: self.knots.clone(),
+            size: self.size,
+            points: self.points.iter().map(f).collect(),
+        }
     }
 
     /// Knot vectors in u, v, w.
@@ -126,7 +159,11 @@ impl BSplineSolid {
     }
     /// Degrees in u, v, w.
     pub fn degrees(&self) -> [usize; 3] {
-        [self.knots[0].degree(), self.knots[1].degree(), self.knots[2].degree()]
+        [
+            self.knots[0].degree(),
+            self.knots[1].degree(),
+            self.knots[2].degree(),
+        ]
     }
     /// Lattice size (n_u, n_v, n_w).
     pub fn size(&self) -> [usize; 3] {
@@ -148,7 +185,11 @@ impl BSplineSolid {
     /// Lattice index (i, j, k) of a flat index.
     #[inline]
     pub fn lattice_index(&self, index: usize) -> [usize; 3] {
-        [index % self.size[0], (index / self.size[0]) % self.size[1], index / (self.size[0] * self.size[1])]
+        [
+            index % self.size[0],
+            (index / self.size[0]) % self.size[1],
+            index / (self.size[0] * self.size[1]),
+        ]
     }
 
     /// The point x(u, v, w). Parameters outside [0,1] are clamped.
@@ -182,7 +223,13 @@ impl BSplineSolid {
     }
 
     #[inline]
-    fn eval_jacobian_impl(&self, u: f64, v: f64, w: f64, jac: bool) -> (Vector3<f64>, Matrix3<f64>) {
+    fn eval_jacobian_impl(
+        &self,
+        u: f64,
+        v: f64,
+        w: f64,
+        jac: bool,
+    ) -> (Vector3<f64>, Matrix3<f64>) {
         let nd = usize::from(jac);
         let [pu, pv, pw] = self.degrees();
         let bu = self.knots[0].basis_ders(u, nd);
@@ -263,8 +310,19 @@ mod tests {
     use nalgebra::Rotation3;
 
     fn wavy() -> BSplineSolid {
-        let b = BSplineSolid::from_box([5, 4, 6], [3, 2, 3], Vector3::zeros(), Vector3::new(0.04, 0.02, 0.08));
-        b.map_points(|p| p + Vector3::new(0.003 * (40.0 * p.z).sin(), 0.002 * (p.x * 70.0).cos(), 0.001 * p.y * 50.0))
+        let b = BSplineSolid::from_box(
+            [5, 4, 6],
+            [3, 2, 3],
+            Vector3::zeros(),
+            Vector3::new(0.04, 0.02, 0.08),
+        );
+        b.map_points(|p| {
+            p + Vector3::new(
+                0.003 * (40.0 * p.z).sin(),
+                0.002 * (p.x * 70.0).cos(),
+                0.001 * p.y * 50.0,
+            )
+        })
     }
 
     #[test]
@@ -286,8 +344,14 @@ mod tests {
         let h = 1e-6;
         for &(u, v, w) in &[(0.13, 0.52, 0.77), (0.6, 0.1, 0.35)] {
             let (_, j) = b.eval_jacobian(u, v, w);
-            for (c, d) in [(0usize, Vector3::<f64>::x()), (1, Vector3::y()), (2, Vector3::z())] {
-                let fd = (b.eval(u + h * d.x, v + h * d.y, w + h * d.z) - b.eval(u - h * d.x, v - h * d.y, w - h * d.z)) / (2.0 * h);
+            for (c, d) in [
+                (0usize, Vector3::<f64>::x()),
+                (1, Vector3::y()),
+                (2, Vector3::z()),
+            ] {
+                let fd = (b.eval(u + h * d.x, v + h * d.y, w + h * d.z)
+                    - b.eval(u - h * d.x, v - h * d.y, w - h * d.z))
+                    / (2.0 * h);
                 assert!((j.column(c) - fd).norm() < 1e-7, "column {c}");
             }
         }
@@ -305,18 +369,46 @@ mod tests {
 
     #[test]
     fn rejects_wrong_counts_and_nan() {
-        let kv = [KnotVector::uniform(3, 2), KnotVector::uniform(3, 2), KnotVector::uniform(3, 2)];
+        let kv = [
+            KnotVector::uniform(3, 2),
+            KnotVector::uniform(3, 2),
+            KnotVector::uniform(3, 2),
+        ];
         let e = BSplineSolid::try_new(kv.clone(), vec![Vector3::zeros(); 26]).unwrap_err();
-        assert!(matches!(e, SolidError::PointCount { expected: 27, got: 26, .. }));
+        assert!(matches!(
+            e,
+            SolidError::PointCount {
+                expected: 27,
+                got: 26,
+                ..
+            }
+        ));
         let mut pts = vec![Vector3::zeros(); 27];
         pts[14].y = f64::NAN;
         let e = BSplineSolid::try_new(kv, pts).unwrap_err();
-        assert!(matches!(e, SolidError::NotFinite { index: 14, i: 2, j: 1, k: 1, .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                SolidError::NotFinite {
+                    index: 14,
+                    i: 2,
+                    j: 1,
+                    k: 1,
+                    ..
+                }
+            ),
+            "{e}"
+        );
     }
 
     #[test]
     fn finds_inverted_region() {
-        let mut b = BSplineSolid::from_box([4, 4, 4], [2, 2, 2], Vector3::zeros(), Vector3::new(1.0, 1.0, 1.0));
+        let mut b = BSplineSolid::from_box(
+            [4, 4, 4],
+            [2, 2, 2],
+            Vector3::zeros(),
+            Vector3::new(1.0, 1.0, 1.0),
+        );
         assert!(b.find_inverted(4, 0.0).is_none());
         // fold a corner through the solid
         let idx = b.index(3, 3, 3);

@@ -40,7 +40,12 @@ fn axis_table(kv: &KnotVector) -> Vec<QuadNode> {
         for (xi, wi) in x.iter().zip(&w) {
             let u = m + r * xi;
             let bd = kv.basis_ders(u, 1);
-            let mut node = QuadNode { weight: wi * r, first: bd.first(p), n: [0.0; MAX_ORDER], dn: [0.0; MAX_ORDER] };
+            let mut node = QuadNode {
+                weight: wi * r,
+                first: bd.first(p),
+                n: [0.0; MAX_ORDER],
+                dn: [0.0; MAX_ORDER],
+            };
             node.n[..=p].copy_from_slice(&bd.values[0][..=p]);
             node.dn[..=p].copy_from_slice(&bd.values[1][..=p]);
             out.push(node);
@@ -104,15 +109,29 @@ impl VolumeIntegrator {
                         indices.push(idx(l));
                     }
                 }
-                faces.push(FaceGrid { indices, ns: size[s_axis], s_axis, t_axis, sign });
+                faces.push(FaceGrid {
+                    indices,
+                    ns: size[s_axis],
+                    s_axis,
+                    t_axis,
+                    sign,
+                });
             }
         }
-        Self { size, degrees: solid.degrees(), tables, faces }
+        Self {
+            size,
+            degrees: solid.degrees(),
+            tables,
+            faces,
+        }
     }
 
     /// Number of quadrature nodes of the boundary integral (a cost measure).
     pub fn boundary_nodes(&self) -> usize {
-        self.faces.iter().map(|f| self.tables[f.s_axis].len() * self.tables[f.t_axis].len()).sum()
+        self.faces
+            .iter()
+            .map(|f| self.tables[f.s_axis].len() * self.tables[f.t_axis].len())
+            .sum()
     }
 
     /// V = ∫ det J, exact (reference formulation).
@@ -125,8 +144,16 @@ impl VolumeIntegrator {
         self.jacobian_integral(points, Some(grad))
     }
 
-    fn jacobian_integral(&self, points: &[Vector3<f64>], mut grad: Option<&mut [Vector3<f64>]>) -> f64 {
-        assert_eq!(points.len(), self.size.iter().product::<usize>(), "volume: point count");
+    fn jacobian_integral(
+        &self,
+        points: &[Vector3<f64>],
+        mut grad: Option<&mut [Vector3<f64>]>,
+    ) -> f64 {
+        assert_eq!(
+            points.len(),
+            self.size.iter().product::<usize>(),
+            "volume: point count"
+        );
         if let Some(g) = grad.as_deref_mut() {
             g.iter_mut().for_each(|v| *v = Vector3::zeros());
         }
@@ -156,7 +183,8 @@ impl VolumeIntegrator {
                     let w = qu.weight * qv.weight * qw.weight;
                     vol += w * ju.dot(&jv.cross(&jw));
                     if let Some(g) = grad.as_deref_mut() {
-                        let (cu, cv, cw) = (jv.cross(&jw) * w, jw.cross(&ju) * w, ju.cross(&jv) * w);
+                        let (cu, cv, cw) =
+                            (jv.cross(&jw) * w, jw.cross(&ju) * w, ju.cross(&jv) * w);
                         for c in 0..=pw {
                             for b in 0..=pv {
                                 let row = qu.first + nu * ((qv.first + b) + nv * (qw.first + c));
@@ -184,8 +212,16 @@ impl VolumeIntegrator {
         self.boundary_integral(points, Some(grad))
     }
 
-    fn boundary_integral(&self, points: &[Vector3<f64>], mut grad: Option<&mut [Vector3<f64>]>) -> f64 {
-        assert_eq!(points.len(), self.size.iter().product::<usize>(), "volume: point count");
+    fn boundary_integral(
+        &self,
+        points: &[Vector3<f64>],
+        mut grad: Option<&mut [Vector3<f64>]>,
+    ) -> f64 {
+        assert_eq!(
+            points.len(),
+            self.size.iter().product::<usize>(),
+            "volume: point count"
+        );
         if let Some(g) = grad.as_deref_mut() {
             g.iter_mut().for_each(|v| *v = Vector3::zeros());
         }
@@ -256,7 +292,12 @@ mod tests {
     use proptest::prelude::*;
 
     fn wavy(seed: f64) -> BSplineSolid {
-        let b = BSplineSolid::from_box([5, 4, 7], [3, 2, 3], Vector3::zeros(), Vector3::new(0.04, 0.03, 0.09));
+        let b = BSplineSolid::from_box(
+            [5, 4, 7],
+            [3, 2, 3],
+            Vector3::zeros(),
+            Vector3::new(0.04, 0.03, 0.09),
+        );
         b.map_points(|p| {
             p + Vector3::new(
                 0.004 * (40.0 * p.z + seed).sin(),
@@ -268,7 +309,12 @@ mod tests {
 
     #[test]
     fn affine_box_volume() {
-        let b = BSplineSolid::from_box([6, 6, 10], [3, 3, 3], Vector3::new(1.0, 2.0, 3.0), Vector3::new(1.5, 2.2, 3.7));
+        let b = BSplineSolid::from_box(
+            [6, 6, 10],
+            [3, 3, 3],
+            Vector3::new(1.0, 2.0, 3.0),
+            Vector3::new(1.5, 2.2, 3.7),
+        );
         let m = nalgebra::Matrix3::new(1.0, 0.3, 0.0, 0.0, 1.2, -0.4, 0.1, 0.0, 0.9);
         let sheared = b.map_points(|p| m * p);
         let want = 0.5 * 0.2 * 0.7 * m.determinant();
@@ -292,17 +338,24 @@ mod tests {
             // interpolate the circle at the basis maxima (Eq. 4 in 1-D) for the angular control points
             let t = kv_a.basis_maxima();
             let coll = super::super::fit::collocation_matrix(&kv_a, &t);
-            let rhs: Vec<Vector3<f64>> = t.iter().map(|&s| {
-                let a = 2.0 * std::f64::consts::PI * s;
-                Vector3::new(r * a.cos(), r * a.sin(), 0.0)
-            }).collect();
+            let rhs: Vec<Vector3<f64>> = t
+                .iter()
+                .map(|&s| {
+                    let a = 2.0 * std::f64::consts::PI * s;
+                    Vector3::new(r * a.cos(), r * a.sin(), 0.0)
+                })
+                .collect();
             let ring = super::super::fit::solve_dense(&coll, &rhs).unwrap();
             let mut pts = Vec::new();
             for k in 0..2 {
                 for ring_pt in &ring {
                     for i in 0..2 {
                         let z = h * k as f64;
-                        let p = if i == 0 { Vector3::new(0.0, 0.0, z) } else { Vector3::new(ring_pt.x, ring_pt.y, z) };
+                        let p = if i == 0 {
+                            Vector3::new(0.0, 0.0, z)
+                        } else {
+                            Vector3::new(ring_pt.x, ring_pt.y, z)
+                        };
                         pts.push(p);
                     }
                 }
@@ -342,7 +395,10 @@ mod tests {
         for k in 1..nw - 1 {
             for j in 1..nv - 1 {
                 for i in 1..nu - 1 {
-                    assert!(g[b.index(i, j, k)].norm() < 1e-12 * scale, "interior ({i},{j},{k})");
+                    assert!(
+                        g[b.index(i, j, k)].norm() < 1e-12 * scale,
+                        "interior ({i},{j},{k})"
+                    );
                 }
             }
         }

@@ -1,0 +1,313 @@
+//! Drive a simulation from a bag: excitation commands or raw EMG.
+
+use super::reader::BagReader;
+use super::BagError;
+use crate::emg::EmgRecording;
+use crate::interfaces::myolattice::ActivationCommand;
+use crate::interfaces::std_msgs::Float64MultiArray;
+use crate::interfaces::RosMessage;
+
+/// Time base of replayed messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TimeBase {
+    /// t = 0 at the first message of the whole bag (any topic).
+    #[default]
+    BagStart,
+    /// t = log time as stored (ns → s), e.g. for bags whose stamps are
+    /// simulation time (as [`super::SimulationRecorder`] writes them).
+    Absolute,
+}
+
+/// One excitation command: time (s), group names (may be empty) and values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Command {
+    /// Time the command takes effect (s, in the track's time base).
+    pub time: f64,
+    /// Group names the values refer to (empty: values in group order, or one value for all).
+    pub names: Vec<String>,
+    /// Excitation values (finite).
+    pub values: Vec<f64>,
+}
+
+/// Excitation commands read from a bag topic, replayed with zero-order hold
+/// and the node's semantics: one value sets every group, n values (n = group
+/// count) set the groups in order, named values set the named groups and
+/// leave the others. Values are clamped to [0, 1].
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{ActivationTrack, replay::Command};
+/// let track = ActivationTrack::from_commands("/activation", vec![
+///     Command { time: 0.0, names: vec![], values: vec![0.2] },
+///     Command { time: 0.5, names: vec!["b".into()], values: vec![0.9] },
+/// ]);
+/// let groups = vec!["a".to_string(), "b".to_string()];
+/// let mut replay = track.replay(&groups).unwrap();
+/// assert_eq!(replay.advance(0.1), &[0.2, 0.2]);
+/// assert_eq!(replay.advance(0.6), &[0.2, 0.9]);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActivationTrack {
+    /// Topic it came from.
+    pub topic: String,
+    /// Commands sorted by time.
+    pub commands: Vec<Command>,
+}
+
+impl ActivationTrack {
+    /// A track from commands (sorted here by time, stable).
+    pub fn from_commands(topic: &str, mut commands: Vec<Command>) -> Self {
+        commands.sort_by(|a, b| a.time.total_cmp(&b.time));
+        Self {
+            topic: topic.to_string(),
+            commands,
+        }
+    }
+
+    /// Read `topic` of type `myolattice/msg/ActivationCommand` or
+    /// `std_msgs/msg/Float64MultiArray` (values after `layout.data_offset`).
+    /// Message times are log times in `base`. Non-finite values are an error
+    /// naming the message.
+    pub fn from_bag(reader: &BagReader, topic: &str, base: TimeBase) -> Result<Self, BagError> {
+        let type_name = reader.topic_type(topic)?;
+        let t0 = match base {
+            TimeBase::Absolute => 0,
+            TimeBase::BagStart => {
+                let mut t0 = u64::MAX;
+                for t in reader.topics()? {
+                    if t.count > 0 {
+                        if let Some(m) = reader.raw(&t.name)?.first() {
+                            t0 = t0.min(m.log_time);
+                        }
+                    }
+                }
+                if t0 == u64::MAX {
+                    0
+                } else {
+                    t0
+                }
+            }
+        };
+        let secs = |ns: u64| ns.saturating_sub(t0) as f64 * 1e-9;
+        let mut commands = Vec::new();
+        if type_name == ActivationCommand::TYPE_NAME {
+            for (time, m) in reader.decode::<ActivationCommand>(topic)? {
+                if !m.group_names.is_empty() && m.group_names.len() != m.excitation.len() {
+                    return Err(BagError::BadValue {
+                        topic: topic.into(),
+                        index: commands.len(),
+                        message: format!(
+                            "{} group names for {} values",
+                            m.group_names.len(),
+                            m.excitation.len()
+                        ),
+                    });
+                }
+                commands.push(Command {
+                    time: secs(time),
+                    names: m.group_names,
+                    values: m.excitation,
+                });
+            }
+        } else if type_name == Float64MultiArray::TYPE_NAME {
+            for (time, m) in reader.decode::<Float64MultiArray>(topic)? {
+                let off = (m.layout.data_offset as usize).min(m.data.len());
+                commands.push(Command {
+                    time: secs(time),
+                    names: Vec::new(),
+                    values: m.data[off..].to_vec(),
+                });
+            }
+        } else {
+            return Err(BagError::UnsupportedType {
+                topic: topic.into(),
+                type_name,
+                supported: format!("{} or {}", ActivationCommand::TYPE_NAME, Float64MultiArray::TYPE_NAME),
+            });
+        }
+        for (index, c) in commands.iter().enumerate() {
+            if let Some((i, v)) = c.values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(BagError::BadValue {
+                    topic: topic.into(),
+                    index,
+                    message: format!("excitation[{i}] = {v} is not finite"),
+                });
+            }
+            if c.values.is_empty() {
+                return Err(BagError::BadValue {
+                    topic: topic.into(),
+                    index,
+                    message: "no excitation values".into(),
+                });
+            }
+        }
+        Ok(Self::from_commands(topic, commands))
+    }
+
+    /// Time of the last command (s), 0 when empty.
+    pub fn end_time(&self) -> f64 {
+        self.commands.last().map_or(0.0, |c| c.time)
+    }
+
+    /// Check every command against `group_names` and start a replay (all
+    /// groups at 0 before the first command).
+    pub fn replay(&self, group_names: &[String]) -> Result<ActivationReplay<'_>, BagError> {
+        let n = group_names.len();
+        for (index, c) in self.commands.iter().enumerate() {
+            let bad = |message: String| BagError::BadValue {
+                topic: self.topic.clone(),
+                index,
+                message,
+            };
+            if c.names.is_empty() {
+                if c.values.len() != 1 && c.values.len() != n {
+                    return Err(bad(format!(
+                        "{} values: need 1 or one per group ({n}: {})",
+                        c.values.len(),
+                        group_names.join(", ")
+                    )));
+                }
+            } else {
+                for name in &c.names {
+                    if !group_names.contains(name) {
+                        return Err(bad(format!(
+                            "unknown group {name:?}; groups: {}",
+                            group_names.join(", ")
+                        )));
+                    }
+                }
+            }
+        }
+        Ok(ActivationReplay {
+            track: self,
+            groups: group_names.to_vec(),
+            cursor: 0,
+            current: vec![0.0; n],
+        })
+    }
+}
+
+/// A running replay of an [`ActivationTrack`] (see [`ActivationTrack::replay`]).
+#[derive(Debug, Clone)]
+pub struct ActivationReplay<'a> {
+    track: &'a ActivationTrack,
+    groups: Vec<String>,
+    cursor: usize,
+    current: Vec<f64>,
+}
+
+impl ActivationReplay<'_> {
+    /// Apply every command with time ≤ `t` (s) not applied yet and return the
+    /// excitation per group. Times must not decrease between calls. No allocation.
+    pub fn advance(&mut self, t: f64) -> &[f64] {
+        while let Some(c) = self.track.commands.get(self.cursor) {
+            if c.time > t + 1e-12 {
+                break;
+            }
+            if c.names.is_empty() {
+                if c.values.len() == 1 {
+                    let v = c.values[0].clamp(0.0, 1.0);
+                    self.current.iter_mut().for_each(|x| *x = v);
+                } else {
+                    for (x, v) in self.current.iter_mut().zip(&c.values) {
+                        *x = v.clamp(0.0, 1.0);
+                    }
+                }
+            } else {
+                for (name, v) in c.names.iter().zip(&c.values) {
+                    if let Some(i) = self.groups.iter().position(|g| g == name) {
+                        self.current[i] = v.clamp(0.0, 1.0);
+                    }
+                }
+            }
+            self.cursor += 1;
+        }
+        &self.current
+    }
+
+    /// The excitation per group after the last [`ActivationReplay::advance`].
+    pub fn current(&self) -> &[f64] {
+        &self.current
+    }
+}
+
+/// Raw EMG from a `std_msgs/msg/Float64MultiArray` topic: each message holds
+/// a block of samples. With a 2-D layout (`dim[0]` samples × `dim[1]`
+/// channels, row-major, labels of `dim[1]` ignored) the block has several
+/// channels; otherwise one channel. `sample_rate = None` infers the rate from
+/// the log times (samples before the last message / time span).
+pub fn emg_from_bag(reader: &BagReader, topic: &str, sample_rate: Option<f64>) -> Result<EmgRecording, BagError> {
+    let type_name = reader.topic_type(topic)?;
+    if type_name != Float64MultiArray::TYPE_NAME {
+        return Err(BagError::UnsupportedType {
+            topic: topic.into(),
+            type_name,
+            supported: Float64MultiArray::TYPE_NAME.into(),
+        });
+    }
+    let msgs = reader.decode::<Float64MultiArray>(topic)?;
+    let mut channels: Vec<Vec<f64>> = Vec::new();
+    let mut first_last = None;
+    let mut before_last = 0usize;
+    for (index, (time, m)) in msgs.iter().enumerate() {
+        let off = (m.layout.data_offset as usize).min(m.data.len());
+        let data = &m.data[off..];
+        let n_ch = if m.layout.dim.len() == 2 { m.layout.dim[1].size.max(1) as usize } else { 1 };
+        if channels.is_empty() {
+            channels = vec![Vec::new(); n_ch];
+        }
+        let bad = |message: String| BagError::BadValue {
+            topic: topic.into(),
+            index,
+            message,
+        };
+        if n_ch != channels.len() {
+            return Err(bad(format!("{n_ch} channels, earlier messages had {}", channels.len())));
+        }
+        if data.len() % n_ch != 0 {
+            return Err(bad(format!("{} values do not fill {n_ch} channels", data.len())));
+        }
+        if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+            return Err(bad(format!("data[{i}] is not finite")));
+        }
+        if index + 1 == msgs.len() {
+            before_last = channels[0].len();
+        }
+        for row in data.chunks(n_ch) {
+            for (c, v) in channels.iter_mut().zip(row) {
+                c.push(*v);
+            }
+        }
+        first_last = Some(match first_last {
+            None => (*time, *time),
+            Some((a, _)) => (a, *time),
+        });
+    }
+    if channels.is_empty() || channels[0].len() < 2 {
+        return Err(BagError::BadValue {
+            topic: topic.into(),
+            index: 0,
+            message: "fewer than 2 EMG samples".into(),
+        });
+    }
+    let rate = match sample_rate {
+        Some(r) => r,
+        None => {
+            let (a, b) = first_last.unwrap_or((0, 0));
+            if b <= a || before_last == 0 {
+                return Err(BagError::BadValue {
+                    topic: topic.into(),
+                    index: 0,
+                    message: "cannot infer the EMG sample rate from one message: give it".into(),
+                });
+            }
+            before_last as f64 / ((b - a) as f64 * 1e-9)
+        }
+    };
+    let names = (0..channels.len()).map(|i| format!("{topic}[{i}]")).collect();
+    Ok(EmgRecording {
+        names,
+        channels,
+        sample_rate: rate,
+    })
+}

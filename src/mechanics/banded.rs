@@ -1,0 +1,105 @@
+//! Banded Cholesky factorisation for the constant system matrix of the integrator.
+
+use nalgebra::Vector3;
+
+/// Cholesky factor L (A = L Lᵀ) of a symmetric positive definite banded matrix,
+/// stored by rows: `l[i * (bw + 1) + d] = L[i][i - d]`.
+#[derive(Debug, Clone)]
+pub struct BandedCholesky {
+    n: usize,
+    bw: usize,
+    l: Vec<f64>,
+}
+
+impl BandedCholesky {
+    /// Factorises A given in the same band layout (`a[i * (bw + 1) + d] = A[i][i - d]`).
+    /// Returns the failing row if A is not positive definite.
+    pub fn factor(n: usize, bw: usize, a: &[f64]) -> Result<Self, usize> {
+        let w = bw + 1;
+        assert_eq!(a.len(), n * w);
+        let mut l = vec![0.0; n * w];
+        for i in 0..n {
+            let j0 = i.saturating_sub(bw);
+            for j in j0..i {
+                let k0 = j0.max(j.saturating_sub(bw));
+                let mut s = a[i * w + (i - j)];
+                for k in k0..j {
+                    s -= l[i * w + (i - k)] * l[j * w + (j - k)];
+                }
+                l[i * w + (i - j)] = s / l[j * w];
+            }
+            let mut s = a[i * w];
+            for k in j0..i {
+                let v = l[i * w + (i - k)];
+                s -= v * v;
+            }
+            if !(s > 0.0) {
+                return Err(i);
+            }
+            l[i * w] = s.sqrt();
+        }
+        Ok(Self { n, bw, l })
+    }
+
+    /// Order of the matrix.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// True for the empty matrix.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Solves A X = B in place for three right-hand sides at once (one per coordinate).
+    pub fn solve_in_place(&self, b: &mut [Vector3<f64>]) {
+        let (n, bw, w) = (self.n, self.bw, self.bw + 1);
+        debug_assert_eq!(b.len(), n);
+        for i in 0..n {
+            let mut s = b[i];
+            for k in i.saturating_sub(bw)..i {
+                s -= b[k] * self.l[i * w + (i - k)];
+            }
+            b[i] = s / self.l[i * w];
+        }
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for k in i + 1..(i + bw + 1).min(n) {
+                s -= b[k] * self.l[k * w + (k - i)];
+            }
+            b[i] = s / self.l[i * w];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn solves_a_banded_spd_system() {
+        let (n, bw) = (40, 5);
+        let w = bw + 1;
+        let mut a = vec![0.0; n * w];
+        let mut dense = vec![vec![0.0; n]; n];
+        for i in 0..n {
+            for d in 1..=bw.min(i) {
+                let v = -1.0 / (1.0 + d as f64 + (i % 3) as f64);
+                a[i * w + d] = v;
+                dense[i][i - d] = v;
+                dense[i - d][i] = v;
+            }
+        }
+        for i in 0..n {
+            let off: f64 = dense[i].iter().map(|v: &f64| v.abs()).sum();
+            a[i * w] = off + 1.0;
+            dense[i][i] = off + 1.0;
+        }
+        let f = BandedCholesky::factor(n, bw, &a).unwrap();
+        let x: Vec<Vector3<f64>> = (0..n).map(|i| Vector3::new(i as f64, (i as f64).sin(), 1.0)).collect();
+        let mut b: Vec<Vector3<f64>> = (0..n).map(|i| (0..n).map(|j| x[j] * dense[i][j]).sum()).collect();
+        f.solve_in_place(&mut b);
+        for (p, q) in b.iter().zip(&x) {
+            assert!((p - q).norm() < 1e-10);
+        }
+    }
+}

@@ -1,0 +1,332 @@
+//! The node's ROS parameters: names, defaults, validation (pure).
+//!
+//! | parameter | type | default | meaning |
+//! |---|---|---|---|
+//! | `frame_id` | string | `muscle` | frame of every stamped message |
+//! | `state_rate` | double | 1000.0 | Hz, `muscle_state` and `tendon_force` (capped at 1/dt) |
+//! | `fibre_rate` | double | 100.0 | Hz, `fibre_states` |
+//! | `lattice_rate` | double | 100.0 | Hz, `control_lattice` |
+//! | `marker_rate` | double | 10.0 | Hz, `markers` (0 disables) |
+//! | `diagnostics_rate` | double | 1.0 | Hz, `/diagnostics` |
+//! | `input_timeout` | double | 0.5 | s without a command before input is stale (0: never) |
+//! | `stale_decay_time` | double | 0.05 | s, time constant of the decay to 0 when stale |
+//! | `warn_interval` | double | 1.0 | s, minimum time between two warnings of one kind |
+//! | `marker_color` | string | `activation` | `activation` or `pennation` |
+//! | `marker_max_fibres` | integer | 64 | fibres drawn (evenly spread) |
+//! | `marker_samples` | integer | 16 | points per fibre line strip |
+//! | `demo` | bool | false | built-in excitation pattern when no command is fresh |
+//! | `demo_period` | double | 4.0 | s, period of the demo pattern |
+//! | `demo_max` | double | 0.8 | peak excitation of the demo pattern |
+//! | `max_catchup_steps` | integer | 50 | steps run at most per loop pass when behind real time |
+//! | `shm.enable` | bool | true | publish every step to iceoryx2 shared memory |
+//! | `shm.max_subscribers` | integer | 8 | shared-memory consumers allowed (start-up only) |
+//! | `shm.prefix` | string | `` | iceoryx2 file prefix (start-up only; empty: default) |
+//! | `shm.root_path` | string | `` | iceoryx2 root folder (start-up only; empty: default) |
+//! | `reset_service_mapping` | string | `enhanced` | `enhanced` (Fast DDS), `cyclone` or `basic` (start-up only) |
+//! | `use_sim_time` | bool | false | follow `/clock` (rosgraph_msgs/Clock); built in |
+//!
+//! Every parameter can be set at start-up (`-p`, `--params-file`); all but the
+//! start-up-only ones can be changed at run time through the parameter services.
+
+use super::args::ParamValue;
+use std::collections::BTreeMap;
+
+/// One parameter's declaration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamDecl {
+    /// Name.
+    pub name: &'static str,
+    /// Default value (fixes the type).
+    pub default: ParamValue,
+    /// Whether run-time changes are refused.
+    pub startup_only: bool,
+    /// One-line description.
+    pub description: &'static str,
+}
+
+/// Every parameter the node declares (besides the built-in `use_sim_time`).
+pub fn declarations() -> Vec<ParamDecl> {
+    use ParamValue::*;
+    let d = |name, default, startup_only, description| ParamDecl { name, default, startup_only, description };
+    vec![
+        d("frame_id", String("muscle".into()), false, "frame of every stamped message"),
+        d("state_rate", Double(1000.0), false, "Hz, muscle_state and tendon_force"),
+        d("fibre_rate", Double(100.0), false, "Hz, fibre_states"),
+        d("lattice_rate", Double(100.0), false, "Hz, control_lattice"),
+        d("marker_rate", Double(10.0), false, "Hz, markers (0 disables)"),
+        d("diagnostics_rate", Double(1.0), false, "Hz, /diagnostics"),
+        d("input_timeout", Double(0.5), false, "s without a command before input is stale"),
+        d("stale_decay_time", Double(0.05), false, "s, decay time constant when stale"),
+        d("warn_interval", Double(1.0), false, "s between two warnings of one kind"),
+        d("marker_color", String("activation".into()), false, "activation or pennation"),
+        d("marker_max_fibres", Integer(64), false, "fibres drawn"),
+        d("marker_samples", Integer(16), false, "points per fibre line strip"),
+        d("demo", Bool(false), false, "built-in excitation pattern"),
+        d("demo_period", Double(4.0), false, "s, demo period"),
+        d("demo_max", Double(0.8), false, "demo peak excitation"),
+        d("max_catchup_steps", Integer(50), false, "steps per loop pass when behind"),
+        d("shm.enable", Bool(true), true, "iceoryx2 shared-memory output"),
+        d("shm.max_subscribers", Integer(8), true, "shared-memory consumers"),
+        d("shm.prefix", String(std::string::String::new()), true, "iceoryx2 file prefix"),
+        d("shm.root_path", String(std::string::String::new()), true, "iceoryx2 root folder"),
+        d("reset_service_mapping", String("enhanced".into()), true, "enhanced, cyclone or basic"),
+    ]
+}
+
+/// Colouring of the fibre markers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MarkerColor {
+    /// By activation, blue (0) to red (1).
+    Activation,
+    /// By pennation angle, blue (0) to red (45°).
+    Pennation,
+}
+
+/// The typed values of every parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// Frame of stamped messages.
+    pub frame_id: String,
+    /// Hz.
+    pub state_rate: f64,
+    /// Hz.
+    pub fibre_rate: f64,
+    /// Hz.
+    pub lattice_rate: f64,
+    /// Hz.
+    pub marker_rate: f64,
+    /// Hz.
+    pub diagnostics_rate: f64,
+    /// s.
+    pub input_timeout: f64,
+    /// s.
+    pub stale_decay_time: f64,
+    /// s.
+    pub warn_interval: f64,
+    /// Marker colouring.
+    pub marker_color: MarkerColor,
+    /// Fibres drawn.
+    pub marker_max_fibres: usize,
+    /// Points per fibre.
+    pub marker_samples: usize,
+    /// Demo pattern on.
+    pub demo: bool,
+    /// s.
+    pub demo_period: f64,
+    /// Peak demo excitation.
+    pub demo_max: f64,
+    /// Steps per loop pass when behind.
+    pub max_catchup_steps: usize,
+    /// Shared memory on.
+    pub shm_enable: bool,
+    /// Shared-memory consumers.
+    pub shm_max_subscribers: usize,
+    /// iceoryx2 prefix.
+    pub shm_prefix: String,
+    /// iceoryx2 root path.
+    pub shm_root_path: String,
+    /// Service mapping of `~/reset`.
+    pub reset_service_mapping: String,
+    /// Follow /clock.
+    pub use_sim_time: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        let mut map = BTreeMap::new();
+        for d in declarations() {
+            map.insert(d.name.to_string(), d.default);
+        }
+        Self::from_map(&map).expect("defaults are valid")
+    }
+}
+
+/// Checks one value for a declared parameter (type and range); returns the value
+/// coerced to the declared type (integers are accepted for doubles).
+pub fn check(name: &str, value: &ParamValue) -> Result<ParamValue, String> {
+    if name == "use_sim_time" {
+        return match value {
+            ParamValue::Bool(_) => Ok(value.clone()),
+            _ => Err("use_sim_time must be a bool".into()),
+        };
+    }
+    let decl = declarations()
+        .into_iter()
+        .find(|d| d.name == name)
+        .ok_or_else(|| format!("unknown parameter '{name}'"))?;
+    let v = match (&decl.default, value) {
+        (ParamValue::Double(_), ParamValue::Integer(i)) => ParamValue::Double(*i as f64),
+        (a, b) if std::mem::discriminant(a) == std::mem::discriminant(b) => b.clone(),
+        (a, b) => return Err(format!("'{name}' must be {} (like {a}), got '{b}'", type_name(a))),
+    };
+    let positive = |x: f64, allow_zero: bool| -> Result<(), String> {
+        if !x.is_finite() || x < 0.0 || (!allow_zero && x == 0.0) {
+            Err(format!("'{name}' must be {} and finite, got {x}", if allow_zero { ">= 0" } else { "> 0" }))
+        } else {
+            Ok(())
+        }
+    };
+    match (name, &v) {
+        ("state_rate" | "fibre_rate" | "lattice_rate" | "diagnostics_rate" | "demo_period", ParamValue::Double(x)) => {
+            positive(*x, false)?
+        }
+        ("marker_rate" | "input_timeout" | "stale_decay_time" | "warn_interval", ParamValue::Double(x)) => {
+            positive(*x, true)?
+        }
+        ("demo_max", ParamValue::Double(x)) if !(0.0..=1.0).contains(x) => {
+            return Err(format!("'demo_max' must be in [0, 1], got {x}"))
+        }
+        ("marker_color", ParamValue::String(s)) if s != "activation" && s != "pennation" => {
+            return Err(format!("'marker_color' must be 'activation' or 'pennation', got '{s}'"))
+        }
+        ("reset_service_mapping", ParamValue::String(s)) if !["enhanced", "cyclone", "basic"].contains(&s.as_str()) => {
+            return Err(format!("'reset_service_mapping' must be enhanced, cyclone or basic, got '{s}'"))
+        }
+        ("marker_max_fibres" | "marker_samples" | "max_catchup_steps" | "shm.max_subscribers", ParamValue::Integer(i))
+            if *i < 1 || *i > 100_000 =>
+        {
+            return Err(format!("'{name}' must be in [1, 100000], got {i}"))
+        }
+        ("frame_id", ParamValue::String(s)) if s.is_empty() => return Err("'frame_id' must not be empty".into()),
+        _ => {}
+    }
+    Ok(v)
+}
+
+fn type_name(v: &ParamValue) -> &'static str {
+    match v {
+        ParamValue::Bool(_) => "a bool",
+        ParamValue::Integer(_) => "an integer",
+        ParamValue::Double(_) => "a double",
+        ParamValue::String(_) => "a string",
+        ParamValue::BoolArray(_) => "a bool array",
+        ParamValue::IntegerArray(_) => "an integer array",
+        ParamValue::DoubleArray(_) => "a double array",
+        ParamValue::StringArray(_) => "a string array",
+    }
+}
+
+impl Settings {
+    /// Typed settings from a complete name → value map (defaults filled in by the caller).
+    pub fn from_map(m: &BTreeMap<String, ParamValue>) -> Result<Self, String> {
+        let get = |n: &str| -> Result<ParamValue, String> {
+            let v = m.get(n).ok_or_else(|| format!("missing parameter '{n}'"))?;
+            check(n, v)
+        };
+        let f = |n: &str| -> Result<f64, String> { Ok(get(n)?.as_f64().unwrap_or_default()) };
+        let i = |n: &str| -> Result<usize, String> {
+            match get(n)? {
+                ParamValue::Integer(i) => Ok(i.max(0) as usize),
+                _ => Err(format!("'{n}' must be an integer")),
+            }
+        };
+        let s = |n: &str| -> Result<String, String> { Ok(get(n)?.as_str().unwrap_or_default().to_string()) };
+        let b = |n: &str| -> Result<bool, String> { Ok(get(n)?.as_bool().unwrap_or_default()) };
+        Ok(Self {
+            frame_id: s("frame_id")?,
+            state_rate: f("state_rate")?,
+            fibre_rate: f("fibre_rate")?,
+            lattice_rate: f("lattice_rate")?,
+            marker_rate: f("marker_rate")?,
+            diagnostics_rate: f("diagnostics_rate")?,
+            input_timeout: f("input_timeout")?,
+            stale_decay_time: f("stale_decay_time")?,
+            warn_interval: f("warn_interval")?,
+            marker_color: if s("marker_color")? == "pennation" { MarkerColor::Pennation } else { MarkerColor::Activation },
+            marker_max_fibres: i("marker_max_fibres")?,
+            marker_samples: i("marker_samples")?.max(2),
+            demo: b("demo")?,
+            demo_period: f("demo_period")?,
+            demo_max: f("demo_max")?,
+            max_catchup_steps: i("max_catchup_steps")?,
+            shm_enable: b("shm.enable")?,
+            shm_max_subscribers: i("shm.max_subscribers")?,
+            shm_prefix: s("shm.prefix")?,
+            shm_root_path: s("shm.root_path")?,
+            reset_service_mapping: s("reset_service_mapping")?,
+            use_sim_time: m.get("use_sim_time").and_then(|v| v.as_bool()).unwrap_or(false),
+        })
+    }
+
+    /// Merges start-up overrides into the defaults. Unknown names are returned
+    /// (the caller warns and ignores them); bad values are errors.
+    pub fn initial_values(
+        overrides: &BTreeMap<String, ParamValue>,
+    ) -> Result<(BTreeMap<String, ParamValue>, Vec<String>), String> {
+        let mut m: BTreeMap<String, ParamValue> =
+            declarations().into_iter().map(|d| (d.name.to_string(), d.default)).collect();
+        m.insert("use_sim_time".into(), ParamValue::Bool(false));
+        let mut unknown = Vec::new();
+        for (k, v) in overrides {
+            if !m.contains_key(k) {
+                unknown.push(k.clone());
+                continue;
+            }
+            let v = check(k, v)?;
+            m.insert(k.clone(), v);
+        }
+        Ok((m, unknown))
+    }
+}
+
+/// The demo excitation pattern at time `t` (s): a 1 s ramp up, a hold, a 1 s ramp down and a rest,
+/// repeating every `period` s, peaking at `max`.
+pub fn demo_excitation(t: f64, period: f64, max: f64) -> f64 {
+    if !(period > 0.0) || !t.is_finite() {
+        return 0.0;
+    }
+    let x = (t.rem_euclid(period)) / period; // [0, 1)
+    let y = if x < 0.25 {
+        x / 0.25
+    } else if x < 0.5 {
+        1.0
+    } else if x < 0.75 {
+        1.0 - (x - 0.5) / 0.25
+    } else {
+        0.0
+    };
+    (max * y).clamp(0.0, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_and_overrides() {
+        let s = Settings::default();
+        assert_eq!(s.state_rate, 1000.0);
+        assert_eq!(s.marker_color, MarkerColor::Activation);
+        let mut o = BTreeMap::new();
+        o.insert("state_rate".to_string(), ParamValue::Integer(500));
+        o.insert("bogus".to_string(), ParamValue::Bool(true));
+        o.insert("marker_color".to_string(), ParamValue::String("pennation".into()));
+        let (m, unknown) = Settings::initial_values(&o).unwrap();
+        assert_eq!(unknown, vec!["bogus".to_string()]);
+        let s = Settings::from_map(&m).unwrap();
+        assert_eq!(s.state_rate, 500.0);
+        assert_eq!(s.marker_color, MarkerColor::Pennation);
+    }
+
+    #[test]
+    fn validation() {
+        assert!(check("state_rate", &ParamValue::Double(-1.0)).is_err());
+        assert!(check("state_rate", &ParamValue::Double(f64::NAN)).is_err());
+        assert!(check("marker_rate", &ParamValue::Double(0.0)).is_ok());
+        assert!(check("state_rate", &ParamValue::String("fast".into())).is_err());
+        assert!(check("demo_max", &ParamValue::Double(1.5)).is_err());
+        assert!(check("marker_color", &ParamValue::String("green".into())).is_err());
+        assert!(check("nope", &ParamValue::Bool(true)).is_err());
+        assert!(check("use_sim_time", &ParamValue::Integer(1)).is_err());
+        assert_eq!(check("input_timeout", &ParamValue::Integer(2)).unwrap(), ParamValue::Double(2.0));
+    }
+
+    #[test]
+    fn demo_pattern() {
+        assert_eq!(demo_excitation(0.0, 4.0, 0.8), 0.0);
+        assert!((demo_excitation(0.5, 4.0, 0.8) - 0.4).abs() < 1e-12);
+        assert_eq!(demo_excitation(1.5, 4.0, 0.8), 0.8);
+        assert_eq!(demo_excitation(3.5, 4.0, 0.8), 0.0);
+        assert_eq!(demo_excitation(f64::NAN, 4.0, 0.8), 0.0);
+    }
+}
