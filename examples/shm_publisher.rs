@@ -63,6 +63,10 @@ struct Args {
     /// Write every published state as a JSON line to this file.
     #[arg(long)]
     log: Option<PathBuf>,
+    /// Step the bundled soleus (`Muscle::bundled_soleus`, excitation 0.3) instead of the
+    /// synthetic state; a failed step resets the muscle.
+    #[arg(long)]
+    soleus: bool,
     /// Print the frame layout (type names, header field offsets) as JSON and exit.
     #[arg(long)]
     print_layout: bool,
@@ -76,7 +80,17 @@ fn main() -> Result<()> {
     }
     let lattice = [args.lattice[0], args.lattice[1], args.lattice[2]];
     let mut state = demo::demo_state(lattice, args.fibres);
-    let layout = ShmLayout::for_state(&state, args.model_hash);
+    let mut muscle = if args.soleus {
+        let mut m = myolattice::mechanics::Muscle::bundled_soleus();
+        m.set_excitation(0.3);
+        Some(m)
+    } else {
+        None
+    };
+    let layout = match &muscle {
+        Some(m) => ShmLayout::for_muscle(m),
+        None => ShmLayout::for_state(&state, args.model_hash),
+    };
 
     if args.print_layout {
         let fields: Vec<_> = shm::header_field_offsets()
@@ -148,7 +162,14 @@ fn main() -> Result<()> {
     let start = Instant::now();
     let mut n = 0u64;
     while args.frames == 0 || n < args.frames {
-        if n > 0 {
+        if let Some(m) = muscle.as_mut() {
+            if let Err(e) = m.step() {
+                eprintln!("shm_publisher: soleus step failed ({e:?}); resetting");
+                m.reset();
+                m.set_excitation(0.3);
+            }
+            state.clone_from(m.state());
+        } else if n > 0 {
             demo::advance(&mut state, 1e-3);
         }
         let seq = publisher.publish_with_torques(&state, &torques)?;

@@ -40,5 +40,6 @@ exec "$VENV/bin/colcon" --log-base "$WS/log" build \
   --paths "$PKG" \
   --build-base "$WS/build" --install-base "$WS/install" \
   --event-handlers console_direct- \
+  --cmake-force-configure \
   --cmake-args -DBUILD_TESTING=OFF -DMYOLATTICE_BINARY="$BIN" -DPython3_EXECUTABLE="$VENV/bin/python" \
   "$@"

@@ -30,7 +30,10 @@ fn carrier(n: usize, fs: f64, seed: u64) -> Vec<f64> {
     (0..n)
         .map(|i| {
             let t = i as f64 / fs;
-            comps.iter().map(|(f, p)| amp * (2.0 * PI * f * t + p).sin()).sum()
+            comps
+                .iter()
+                .map(|(f, p)| amp * (2.0 * PI * f * t + p).sin())
+                .sum()
         })
         .collect()
 }
@@ -47,7 +50,9 @@ fn synthetic_burst_envelope_level_and_delay() {
     let n = (6.5 * fs) as usize;
     let c = carrier(n, fs, 0x9e3779b97f4a7c15);
     let amp = 0.8; // mV
-    let emg: Vec<f64> = (0..n).map(|i| amp * envelope(i as f64 / fs) * c[i] + 0.3).collect(); // + DC offset
+    let emg: Vec<f64> = (0..n)
+        .map(|i| amp * envelope(i as f64 / fs) * c[i] + 0.3)
+        .collect(); // + DC offset
     let mean_abs = (2.0 / PI).sqrt() * amp;
     let cfg = EmgConfig {
         mvc: Mvc::Given(mean_abs),
@@ -73,8 +78,15 @@ fn synthetic_burst_envelope_level_and_delay() {
     // (analog 4th-order Butterworth: 2.613/ω_c = 69 ms at 6 Hz) within 10 ms.
     let fit = |d: f64| {
         let g: Vec<f64> = (0..n).map(|i| envelope(i as f64 / fs - d)).collect();
-        let l = g.iter().zip(&e).map(|(a, b)| a * b).sum::<f64>() / g.iter().map(|a| a * a).sum::<f64>();
-        (g.iter().zip(&e).map(|(a, b)| (b - l * a).powi(2)).sum::<f64>(), l)
+        let l = g.iter().zip(&e).map(|(a, b)| a * b).sum::<f64>()
+            / g.iter().map(|a| a * a).sum::<f64>();
+        (
+            g.iter()
+                .zip(&e)
+                .map(|(a, b)| (b - l * a).powi(2))
+                .sum::<f64>(),
+            l,
+        )
     };
     let (mut best, mut best_d, mut best_l) = (f64::INFINITY, 0.0, 0.0);
     for k in 0..400 {
@@ -88,7 +100,10 @@ fn synthetic_burst_envelope_level_and_delay() {
     let analog = 2.0 * ((PI / 8.0).sin() + (3.0 * PI / 8.0).sin()) / (2.0 * PI * 6.0);
     assert!((expected - analog).abs() < 1e-3, "{expected} vs {analog}");
     eprintln!("plateau {plateau:.4}, fitted level {best_l:.4}, delay {best_d:.4} s (group delay {expected:.4} s)");
-    assert!((best_d - expected).abs() < 0.010, "delay {best_d} expected {expected}");
+    assert!(
+        (best_d - expected).abs() < 0.010,
+        "delay {best_d} expected {expected}"
+    );
     assert!((best_l - 1.0).abs() < 0.05, "level {best_l}");
     // Causal, and no start-up transient from the 0.3 mV offset: nothing moves
     // before the burst starts.
@@ -97,7 +112,11 @@ fn synthetic_burst_envelope_level_and_delay() {
     // Offline with the recording maximum peaks at exactly 1.
     let off = process_offline(&emg, &EmgConfig::new(fs)).unwrap();
     assert!((off.excitation.iter().cloned().fold(0.0, f64::max) - 1.0).abs() < 1e-12);
-    assert!(off.mvc > mean_abs && off.mvc < 1.5 * mean_abs, "mvc {}", off.mvc);
+    assert!(
+        off.mvc > mean_abs && off.mvc < 1.5 * mean_abs,
+        "mvc {}",
+        off.mvc
+    );
     // Offline with a given MVC equals the streaming output sample for sample.
     let off = process_offline(&emg, &cfg).unwrap();
     assert_eq!(off.excitation, e);
@@ -111,14 +130,30 @@ fn non_finite_samples_are_rejected_not_propagated() {
     };
     let mut p = EmgProcessor::new(&cfg).unwrap();
     for i in 0..1000 {
-        let x = if i % 7 == 0 { f64::NAN } else if i % 11 == 0 { f64::INFINITY } else { 0.1 };
+        let x = if i % 7 == 0 {
+            f64::NAN
+        } else if i % 11 == 0 {
+            f64::INFINITY
+        } else {
+            0.1
+        };
         let y = p.process(x);
         assert!(y.is_finite() && (0.0..=1.0).contains(&y));
     }
     assert_eq!(p.rejected(), 143 + 91 - 13);
-    assert!(EmgProcessor::new(&EmgConfig::new(1000.0)).is_err(), "online needs a given MVC");
-    let bad = EmgConfig { envelope_hz: 600.0, ..EmgConfig::new(1000.0) };
-    assert!(bad.validate().unwrap_err().to_string().contains("envelope_hz"));
+    assert!(
+        EmgProcessor::new(&EmgConfig::new(1000.0)).is_err(),
+        "online needs a given MVC"
+    );
+    let bad = EmgConfig {
+        envelope_hz: 600.0,
+        ..EmgConfig::new(1000.0)
+    };
+    assert!(bad
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("envelope_hz"));
 }
 
 #[test]
@@ -139,12 +174,20 @@ fn csv_reading_names_rows_and_infers_rate() {
     assert_eq!(r.channels.len(), 1);
     assert_eq!(r.sample_rate, 1000.0);
     let track = r.to_excitation(&EmgConfig::default()).unwrap();
-    assert_eq!(track.group_map(&["a".into(), "b".into()]).unwrap(), vec![0, 0]);
+    assert_eq!(
+        track.group_map(&["a".into(), "b".into()]).unwrap(),
+        vec![0, 0]
+    );
     let err = EmgRecording::read_csv(&p, None, Some(&["nope".to_string()])).unwrap_err();
     assert!(err.to_string().contains("\"nope\""), "{err}");
     std::fs::write(&p, "t,a\n0,1\n0.001,x\n").unwrap();
-    let err = EmgRecording::read_csv(&p, None, None).unwrap_err().to_string();
-    assert!(err.contains("row 3") && err.contains("\"a\"") && err.contains("not a number"), "{err}");
+    let err = EmgRecording::read_csv(&p, None, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("row 3") && err.contains("\"a\"") && err.contains("not a number"),
+        "{err}"
+    );
 }
 
 fn python() -> Option<std::path::PathBuf> {
@@ -172,9 +215,15 @@ fn matches_scipy_butter_and_sosfilt() {
     let fs = 1500.0;
     let n = 3000;
     let c = carrier(n, fs, 42);
-    let x: Vec<f64> = (0..n).map(|i| c[i] * envelope(i as f64 * 3.0 / n as f64 + 0.8) + 0.05).collect();
+    let x: Vec<f64> = (0..n)
+        .map(|i| c[i] * envelope(i as f64 * 3.0 / n as f64 + 0.8) + 0.05)
+        .collect();
     let input = dir.path().join("x.txt");
-    std::fs::write(&input, x.iter().map(|v| format!("{v:e}\n")).collect::<String>()).unwrap();
+    std::fs::write(
+        &input,
+        x.iter().map(|v| format!("{v:e}\n")).collect::<String>(),
+    )
+    .unwrap();
     let script = r#"
 import sys, json, numpy as np
 from scipy import signal
@@ -203,26 +252,37 @@ print(json.dumps(out))
         for order in [1usize, 2, 3, 4, 6] {
             for fc in [6.0, 25.0, 300.0] {
                 let key = format!("{kind}{order}_{fc:?}");
-                let (b, a) = Sos::butterworth(k, order, fc, fs).unwrap().transfer_function();
+                let (b, a) = Sos::butterworth(k, order, fc, fs)
+                    .unwrap()
+                    .transfer_function();
                 let sb: Vec<f64> = serde_json::from_value(v[&key][0].clone()).unwrap();
                 let sa: Vec<f64> = serde_json::from_value(v[&key][1].clone()).unwrap();
                 assert_eq!(b.len(), sb.len(), "{key}");
                 let scale = sb.iter().chain(&sa).fold(0.0f64, |m, x| m.max(x.abs()));
                 for (p, q) in b.iter().zip(&sb).chain(a.iter().zip(&sa)) {
                     worst = worst.max((p - q).abs() / scale);
-                    assert!((p - q).abs() <= 1e-9 * scale, "{key}: {b:?} {a:?} vs {sb:?} {sa:?}");
+                    assert!(
+                        (p - q).abs() <= 1e-9 * scale,
+                        "{key}: {b:?} {a:?} vs {sb:?} {sa:?}"
+                    );
                 }
             }
         }
     }
     let env: Vec<f64> = serde_json::from_value(v["env"].clone()).unwrap();
-    let cfg = EmgConfig { mvc: Mvc::Given(1.0), ..EmgConfig::new(fs) };
+    let cfg = EmgConfig {
+        mvc: Mvc::Given(1.0),
+        ..EmgConfig::new(fs)
+    };
     let mut p = EmgProcessor::new(&cfg).unwrap();
     let peak = env.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     for (i, (&xi, &ei)) in x.iter().zip(&env).enumerate() {
         let ours = p.process_envelope(xi);
         // ours is clipped at 0 (envelope of a magnitude); scipy's is not.
-        assert!((ours - ei.max(0.0)).abs() < 1e-9 * peak, "sample {i}: {ours} vs {ei}");
+        assert!(
+            (ours - ei.max(0.0)).abs() < 1e-9 * peak,
+            "sample {i}: {ours} vs {ei}"
+        );
     }
     eprintln!("worst relative coefficient difference vs scipy: {worst:e}");
 }

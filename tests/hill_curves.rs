@@ -108,6 +108,55 @@ fn curves_subcommand_rejects_bad_parameters() {
 }
 
 #[test]
+fn curves_subcommand_uses_the_configured_activation() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("mech.yaml");
+    std::fs::write(
+        &cfg,
+        "activation:\n  tau_activation: 0.005\n  smoothing_b: 10.0\n",
+    )
+    .unwrap();
+    let run = |extra: &[&str], out: &Path| {
+        let st = bin()
+            .args(["curves", "--no-plots", "-o"])
+            .arg(out)
+            .args(extra)
+            .status()
+            .unwrap();
+        assert!(st.success());
+        read_csv(&out.join("activation.csv")).1
+    };
+    let fast = run(&["--config", cfg.to_str().unwrap()], &dir.path().join("a"));
+    let default = run(&[], &dir.path().join("b"));
+    let d = ActivationDynamics {
+        tau_activation: 0.005,
+        smoothing_b: 10.0,
+        ..Default::default()
+    };
+    // same excitation, faster rise, and the exact step sequence of the configured dynamics
+    assert_eq!(fast.len(), default.len());
+    assert!(fast[30][2] > default[30][2] + 0.1);
+    for w in fast.windows(2) {
+        assert_eq!(w[1][2], d.step(w[0][2], w[0][1], 1e-3));
+    }
+    // a bad configuration is refused with the field named
+    std::fs::write(&cfg, "activation:\n  tau_deactivation: 0\n").unwrap();
+    let out = bin()
+        .args(["curves", "--no-plots", "--config"])
+        .arg(&cfg)
+        .arg("-o")
+        .arg(dir.path().join("c"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("tau_deactivation") && err.contains("mech.yaml"),
+        "{err}"
+    );
+}
+
+#[test]
 fn hill_parameters_deserialize_with_defaults_and_reject_unknown_fields() {
     let p: HillParameters =
         serde_json::from_str(r#"{"max_isometric_force": 20.0, "optimal_length": 0.04}"#).unwrap();

@@ -68,7 +68,11 @@ impl Drop for Sandbox {
         let _ = remove_iceoryx_files(&self.config);
         let root: &PathBuf = self.config.root_path.as_ref().unwrap();
         if !std::thread::panicking() {
-            assert!(self.shm_files().is_empty(), "left in /dev/shm: {:?}", self.shm_files());
+            assert!(
+                self.shm_files().is_empty(),
+                "left in /dev/shm: {:?}",
+                self.shm_files()
+            );
             assert!(!root.exists(), "root folder {} left behind", root.display());
         }
     }
@@ -251,8 +255,14 @@ fn in_process_frames_equal_published_states() {
         assert_eq!(*frame.layout(), layout);
         frame.write_state(&mut received);
         // Bit-exact: every field of MuscleState goes through shm unchanged.
-        assert_eq!(received, state, "frame {n} differs from the published state");
-        assert_eq!(frame.fibres()[FIBRES - 1].passive_force, state.fibres[FIBRES - 1].passive_force);
+        assert_eq!(
+            received, state,
+            "frame {n} differs from the published state"
+        );
+        assert_eq!(
+            frame.fibres()[FIBRES - 1].passive_force,
+            state.fibres[FIBRES - 1].passive_force
+        );
     }
     // Bursts within the buffer arrive complete and in order.
     let mut expected = Vec::new();
@@ -295,7 +305,10 @@ fn cross_process_frames_equal_the_simulation() {
     let mut child = ChildProc::spawn(
         &sb,
         "publisher",
-        &[("MYO_SHM_FRAMES", "1500".into()), ("MYO_SHM_WAIT_SUBS", "1".into())],
+        &[
+            ("MYO_SHM_FRAMES", "1500".into()),
+            ("MYO_SHM_WAIT_SUBS", "1".into()),
+        ],
     );
     // Connect as soon as the child has created the service.
     let t0 = Instant::now();
@@ -333,7 +346,10 @@ fn sigkilled_consumer_does_not_stall_the_publisher() {
     let mut consumer = ChildProc::spawn(&sb, "stalled_consumer", &[]);
     let t0 = Instant::now();
     while publisher.subscriber_count() < 2 {
-        assert!(t0.elapsed() < Duration::from_secs(20), "child never subscribed");
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "child never subscribed"
+        );
         std::thread::sleep(Duration::from_millis(2));
     }
     let mut state = state_at(0);
@@ -346,7 +362,10 @@ fn sigkilled_consumer_does_not_stall_the_publisher() {
             worst = worst.max(t.elapsed());
             advance(&mut state, 1e-3);
             // the live consumer keeps up and sees every frame
-            let f = live.receive().unwrap().expect("live consumer missed a frame");
+            let f = live
+                .receive()
+                .unwrap()
+                .expect("live consumer missed a frame");
             assert_eq!(f.sequence(), seq);
         }
         worst
@@ -355,12 +374,19 @@ fn sigkilled_consumer_does_not_stall_the_publisher() {
     consumer.expect_line("GOT", Duration::from_secs(20));
     // Stalled consumer: its buffer overflows, the publisher does not wait.
     let worst = publish_some(2000, &mut publisher, &mut live);
-    assert!(worst < Duration::from_millis(50), "publish took {worst:?} with a stalled consumer");
+    assert!(
+        worst < Duration::from_millis(50),
+        "publish took {worst:?} with a stalled consumer"
+    );
     consumer.sigkill();
     let worst = publish_some(2000, &mut publisher, &mut live);
-    assert!(worst < Duration::from_millis(50), "publish took {worst:?} after SIGKILL");
+    assert!(
+        worst < Duration::from_millis(50),
+        "publish took {worst:?} after SIGKILL"
+    );
     // The dead consumer's slot is reclaimed: a new consumer fits in max_subscribers = 2.
-    let mut again = ShmSubscriber::new(&sb.config, None).expect("slot of the killed consumer not freed");
+    let mut again =
+        ShmSubscriber::new(&sb.config, None).expect("slot of the killed consumer not freed");
     publish_some(1, &mut publisher, &mut live);
     assert_eq!(again.receive().unwrap().unwrap().sequence(), seq);
 }
@@ -386,7 +412,10 @@ fn sigkilled_publisher_restarts_and_consumers_resume() {
     let session2: u64 = it.next().unwrap().parse().unwrap();
     let cleaned: u64 = it.next().unwrap().parse().unwrap();
     assert_ne!(session1, session2);
-    assert_eq!(cleaned, 1, "the restarted publisher should clean the killed one");
+    assert_eq!(
+        cleaned, 1,
+        "the restarted publisher should clean the killed one"
+    );
     let deadline = Instant::now() + Duration::from_secs(10);
     let frame = loop {
         let f = wait_frame(&mut sub, Duration::from_secs(5));
@@ -515,11 +544,17 @@ fn other_frame_version_is_refused_at_open() {
         .create()
         .unwrap();
     let err = ShmSubscriber::new(&sb.config, None).unwrap_err();
-    assert!(matches!(err, ShmError::IncompatibleService { .. }), "{err:?}");
+    assert!(
+        matches!(err, ShmError::IncompatibleService { .. }),
+        "{err:?}"
+    );
     assert!(err.to_string().contains("ShmFrameHeader_v1"), "{err}");
     // The publisher side refuses too instead of publishing v1 frames into it.
     let err = ShmPublisher::new(&sb.config, &layout()).unwrap_err();
-    assert!(matches!(err, ShmError::IncompatibleService { .. }), "{err:?}");
+    assert!(
+        matches!(err, ShmError::IncompatibleService { .. }),
+        "{err:?}"
+    );
     drop(service);
 }
 
@@ -538,15 +573,24 @@ fn non_finite_and_mismatched_states_are_not_published() {
     s.force.z = f64::INFINITY;
     assert!(matches!(
         publisher.publish(&s),
-        Err(ShmError::NonFinite { field: "force", index: 2 })
+        Err(ShmError::NonFinite {
+            field: "force",
+            index: 2
+        })
     ));
     let s = demo_state(LATTICE, FIBRES + 1);
-    assert!(matches!(publisher.publish(&s), Err(ShmError::StateMismatch { .. })));
+    assert!(matches!(
+        publisher.publish(&s),
+        Err(ShmError::StateMismatch { .. })
+    ));
     assert!(matches!(
         publisher.publish_with_torques(&state_at(0), &[0.0; 9]),
         Err(ShmError::TooManyJointTorques { count: 9, max: 8 })
     ));
-    assert!(sub.receive().unwrap().is_none(), "a refused state was published");
+    assert!(
+        sub.receive().unwrap().is_none(),
+        "a refused state was published"
+    );
     assert_eq!(publisher.next_sequence(), 0);
     assert_eq!(publisher.publish(&state_at(0)).unwrap(), 0);
     assert_eq!(sub.receive().unwrap().unwrap().sequence(), 0);
@@ -557,4 +601,42 @@ fn missing_service_is_reported() {
     let sb = Sandbox::new("missing");
     let err = ShmSubscriber::new(&sb.config, None).unwrap_err();
     assert!(matches!(err, ShmError::ServiceNotFound { .. }), "{err:?}");
+}
+
+#[test]
+fn stepped_soleus_frames_equal_the_muscle_state() {
+    use myolattice::mechanics::Muscle;
+    let sb = Sandbox::new("soleus");
+    let mut muscle = Muscle::bundled_soleus();
+    let layout = ShmLayout::for_muscle(&muscle);
+    assert_eq!(layout.n_fibres as usize, muscle.fibre_count());
+    let mut publisher = ShmPublisher::new(&sb.config, &layout).unwrap();
+    let mut sub = ShmSubscriber::new(&sb.config, Some(&layout)).unwrap();
+    muscle.set_excitation(0.5);
+    let mut got = MuscleState::default();
+    let first_force = muscle.state().force;
+    let mut published = 0;
+    for n in 0..150u64 {
+        // Mechanics stability is tested in tests/mechanics*; here only what was stepped.
+        let Ok(state) = muscle.step() else { break };
+        published += 1;
+        assert_eq!(publisher.publish(state).unwrap(), n);
+        let frame = wait_frame(&mut sub, Duration::from_secs(2));
+        assert_eq!(frame.sequence(), n);
+        assert_eq!(
+            frame.header().model_hash,
+            myolattice::shm::model_hash(muscle.model())
+        );
+        frame.write_state(&mut got);
+        assert_eq!(
+            &got,
+            muscle.state(),
+            "frame {n} differs from the muscle state"
+        );
+    }
+    // The frames carried a changing simulation, not a constant.
+    assert!(published >= 30, "only {published} soleus steps succeeded");
+    assert_eq!(got.step, published);
+    assert!(got.fibres.iter().any(|f| f.activation > 0.05));
+    assert_ne!(got.force, first_force);
 }

@@ -193,16 +193,24 @@ pub fn digitise(shape: &SoleusShape, opts: &SoleusDigitisation, regions: &[usize
             for j in 0..nf {
                 let xi = -1.0 + 2.0 * j as f64 / (nf - 1) as f64;
                 let (start, d, len) = field.fascicle(xi, zeta);
+                // random gaps in the spacing range, rescaled to end exactly at `len`
+                let mut gaps = Vec::new();
+                let mut sum = 0.0;
+                while sum < len {
+                    let g = rng.range(opts.spacing.0, opts.spacing.1);
+                    gaps.push(g);
+                    sum += g;
+                }
+                if gaps.len() > 1 && sum - len > 0.5 * gaps[gaps.len() - 1] {
+                    sum -= gaps.pop().expect("non-empty");
+                }
                 let mut ts = vec![0.0];
                 let mut t = 0.0;
-                loop {
-                    t += rng.range(opts.spacing.0, opts.spacing.1);
-                    if t >= len - 0.5 * opts.spacing.0 {
-                        break;
-                    }
+                for g in &gaps {
+                    t += g * len / sum;
                     ts.push(t);
                 }
-                ts.push(len);
+                *ts.last_mut().expect("non-empty") = len;
                 let pts = ts
                     .iter()
                     .map(|&t| {

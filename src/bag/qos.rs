@@ -106,7 +106,10 @@ impl Qos {
             self.depth
         );
         for key in ["deadline", "lifespan"] {
-            let _ = write!(s, "  {key}:\n    sec: {INFINITE_SEC}\n    nsec: {INFINITE_NSEC}\n");
+            let _ = write!(
+                s,
+                "  {key}:\n    sec: {INFINITE_SEC}\n    nsec: {INFINITE_NSEC}\n"
+            );
         }
         s.push_str("  liveliness: automatic\n");
         let _ = write!(

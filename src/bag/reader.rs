@@ -123,7 +123,10 @@ impl BagReader {
 
     /// Iterate every message of every file in log-time order per file
     /// (`f(topic, log_time, payload, type_name)`).
-    fn for_each(&self, mut f: impl FnMut(&str, u64, &[u8], &str) -> Result<(), BagError>) -> Result<(), BagError> {
+    fn for_each(
+        &self,
+        mut f: impl FnMut(&str, u64, &[u8], &str) -> Result<(), BagError>,
+    ) -> Result<(), BagError> {
         for (p, bytes) in &self.files {
             let stream = mcap::MessageStream::new(bytes).map_err(|e| mcap_err(p, e))?;
             for m in stream {
@@ -146,7 +149,11 @@ impl BagReader {
                     Some(t) => t.count += 1,
                     None => out.push(TopicInfo {
                         name: m.channel.topic.clone(),
-                        type_name: m.channel.schema.as_ref().map_or_else(String::new, |s| s.name.clone()),
+                        type_name: m
+                            .channel
+                            .schema
+                            .as_ref()
+                            .map_or_else(String::new, |s| s.name.clone()),
                         encoding: m.channel.message_encoding.clone(),
                         count: 1,
                     }),
@@ -158,7 +165,10 @@ impl BagReader {
                     if !out.iter().any(|t| t.name == ch.topic) {
                         out.push(TopicInfo {
                             name: ch.topic.clone(),
-                            type_name: ch.schema.as_ref().map_or_else(String::new, |s| s.name.clone()),
+                            type_name: ch
+                                .schema
+                                .as_ref()
+                                .map_or_else(String::new, |s| s.name.clone()),
                             encoding: ch.message_encoding.clone(),
                             count: 0,
                         });
@@ -228,9 +238,11 @@ impl BagReader {
 /// Decode a CDR payload with its encapsulation header (little or big endian).
 pub fn decode_cdr<M: DeserializeOwned>(data: &[u8]) -> Result<M, String> {
     match data {
-        [0x00, 0x01, _, _, body @ ..] => cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(body)
-            .map(|(m, _)| m)
-            .map_err(|e| e.to_string()),
+        [0x00, 0x01, _, _, body @ ..] => {
+            cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(body)
+                .map(|(m, _)| m)
+                .map_err(|e| e.to_string())
+        }
         [0x00, 0x00, _, _, body @ ..] => cdr_encoding::from_bytes::<M, byteorder::BigEndian>(body)
             .map(|(m, _)| m)
             .map_err(|e| e.to_string()),

@@ -5,7 +5,9 @@ use super::writer::{BagSummary, BagWriter, TopicId};
 use super::BagError;
 use crate::interfaces::builtin_interfaces::Time;
 use crate::interfaces::geometry_msgs::WrenchStamped;
-use crate::interfaces::myolattice::{ActivationCommand, ControlLattice, FibreStates, ModelInfo, MuscleState};
+use crate::interfaces::myolattice::{
+    ActivationCommand, ControlLattice, FibreStates, ModelInfo, MuscleState,
+};
 use crate::interfaces::RosMessage;
 use crate::mechanics::MuscleState as SimState;
 
@@ -138,7 +140,11 @@ pub struct SimulationRecorder {
 
 /// Stamp in ns of a simulation time (s), rounded to the nearest ns, never negative.
 pub fn stamp_ns(time: f64, offset_ns: u64) -> u64 {
-    let t = if time.is_finite() && time > 0.0 { (time * 1e9).round() as u64 } else { 0 };
+    let t = if time.is_finite() && time > 0.0 {
+        (time * 1e9).round() as u64
+    } else {
+        0
+    };
     t.saturating_add(offset_ns)
 }
 
@@ -152,19 +158,54 @@ impl SimulationRecorder {
     ) -> Result<Self, BagError> {
         let mut bag = BagWriter::create(dir)?;
         let q = config.qos;
-        let mut add = |name: &str, type_name: &str, schema: String, qos: Qos| -> Result<Option<TopicId>, BagError> {
+        let mut add = |name: &str,
+                       type_name: &str,
+                       schema: String,
+                       qos: Qos|
+         -> Result<Option<TopicId>, BagError> {
             if name.is_empty() {
                 return Ok(None);
             }
-            bag.add_topic(&config.resolve(name), type_name, &schema, &qos, "").map(Some)
+            bag.add_topic(&config.resolve(name), type_name, &schema, &qos, "")
+                .map(Some)
         };
         let ids = [
-            add(&config.lattice, ControlLattice::TYPE_NAME, ControlLattice::schema_text(), q)?,
-            add(&config.fibre_states, FibreStates::TYPE_NAME, FibreStates::schema_text(), q)?,
-            add(&config.muscle_state, MuscleState::TYPE_NAME, MuscleState::schema_text(), q)?,
-            add(&config.tendon_wrench, WrenchStamped::TYPE_NAME, WrenchStamped::schema_text(), q)?,
-            add(&config.activation, ActivationCommand::TYPE_NAME, ActivationCommand::schema_text(), Qos::reliable(10))?,
-            add(&config.model_info, ModelInfo::TYPE_NAME, ModelInfo::schema_text(), Qos::transient_local(1))?,
+            add(
+                &config.lattice,
+                ControlLattice::TYPE_NAME,
+                ControlLattice::schema_text(),
+                q,
+            )?,
+            add(
+                &config.fibre_states,
+                FibreStates::TYPE_NAME,
+                FibreStates::schema_text(),
+                q,
+            )?,
+            add(
+                &config.muscle_state,
+                MuscleState::TYPE_NAME,
+                MuscleState::schema_text(),
+                q,
+            )?,
+            add(
+                &config.tendon_wrench,
+                WrenchStamped::TYPE_NAME,
+                WrenchStamped::schema_text(),
+                q,
+            )?,
+            add(
+                &config.activation,
+                ActivationCommand::TYPE_NAME,
+                ActivationCommand::schema_text(),
+                Qos::reliable(10),
+            )?,
+            add(
+                &config.model_info,
+                ModelInfo::TYPE_NAME,
+                ModelInfo::schema_text(),
+                Qos::transient_local(1),
+            )?,
         ];
         if config.every == 0 {
             return Err(BagError::BadValue {
@@ -200,7 +241,8 @@ impl SimulationRecorder {
         if let Some(id) = self.ids[5] {
             let mut m = info.clone();
             let ns = self.config.time_offset_ns;
-            m.header.set(Time::from_nanos(ns as i64), &self.config.frame_id);
+            m.header
+                .set(Time::from_nanos(ns as i64), &self.config.frame_id);
             self.bag.write(id, ns, &m)?;
         }
         Ok(())
@@ -238,13 +280,19 @@ impl SimulationRecorder {
             if self.command.group_names.len() != excitation.len() {
                 self.command.group_names.clear();
                 if excitation.len() == self.group_names.len() {
-                    self.command.group_names.extend(self.group_names.iter().cloned());
+                    self.command
+                        .group_names
+                        .extend(self.group_names.iter().cloned());
                 }
             }
             self.command.excitation.clear();
-            self.command
-                .excitation
-                .extend(excitation.iter().map(|&e| if e.is_finite() { e.clamp(0.0, 1.0) } else { 0.0 }));
+            self.command.excitation.extend(excitation.iter().map(|&e| {
+                if e.is_finite() {
+                    e.clamp(0.0, 1.0)
+                } else {
+                    0.0
+                }
+            }));
             self.bag.write(id, ns, &self.command)?;
         }
         Ok(())

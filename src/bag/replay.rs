@@ -122,7 +122,11 @@ impl ActivationTrack {
             return Err(BagError::UnsupportedType {
                 topic: topic.into(),
                 type_name,
-                supported: format!("{} or {}", ActivationCommand::TYPE_NAME, Float64MultiArray::TYPE_NAME),
+                supported: format!(
+                    "{} or {}",
+                    ActivationCommand::TYPE_NAME,
+                    Float64MultiArray::TYPE_NAME
+                ),
             });
         }
         for (index, c) in commands.iter().enumerate() {
@@ -236,7 +240,11 @@ impl ActivationReplay<'_> {
 /// channels, row-major, labels of `dim[1]` ignored) the block has several
 /// channels; otherwise one channel. `sample_rate = None` infers the rate from
 /// the log times (samples before the last message / time span).
-pub fn emg_from_bag(reader: &BagReader, topic: &str, sample_rate: Option<f64>) -> Result<EmgRecording, BagError> {
+pub fn emg_from_bag(
+    reader: &BagReader,
+    topic: &str,
+    sample_rate: Option<f64>,
+) -> Result<EmgRecording, BagError> {
     let type_name = reader.topic_type(topic)?;
     if type_name != Float64MultiArray::TYPE_NAME {
         return Err(BagError::UnsupportedType {
@@ -252,7 +260,11 @@ pub fn emg_from_bag(reader: &BagReader, topic: &str, sample_rate: Option<f64>) -
     for (index, (time, m)) in msgs.iter().enumerate() {
         let off = (m.layout.data_offset as usize).min(m.data.len());
         let data = &m.data[off..];
-        let n_ch = if m.layout.dim.len() == 2 { m.layout.dim[1].size.max(1) as usize } else { 1 };
+        let n_ch = if m.layout.dim.len() == 2 {
+            m.layout.dim[1].size.max(1) as usize
+        } else {
+            1
+        };
         if channels.is_empty() {
             channels = vec![Vec::new(); n_ch];
         }
@@ -262,10 +274,16 @@ pub fn emg_from_bag(reader: &BagReader, topic: &str, sample_rate: Option<f64>) -
             message,
         };
         if n_ch != channels.len() {
-            return Err(bad(format!("{n_ch} channels, earlier messages had {}", channels.len())));
+            return Err(bad(format!(
+                "{n_ch} channels, earlier messages had {}",
+                channels.len()
+            )));
         }
         if data.len() % n_ch != 0 {
-            return Err(bad(format!("{} values do not fill {n_ch} channels", data.len())));
+            return Err(bad(format!(
+                "{} values do not fill {n_ch} channels",
+                data.len()
+            )));
         }
         if let Some(i) = data.iter().position(|v| !v.is_finite()) {
             return Err(bad(format!("data[{i}] is not finite")));
@@ -304,7 +322,9 @@ pub fn emg_from_bag(reader: &BagReader, topic: &str, sample_rate: Option<f64>) -
             before_last as f64 / ((b - a) as f64 * 1e-9)
         }
     };
-    let names = (0..channels.len()).map(|i| format!("{topic}[{i}]")).collect();
+    let names = (0..channels.len())
+        .map(|i| format!("{topic}[{i}]"))
+        .collect();
     Ok(EmgRecording {
         names,
         channels,

@@ -238,13 +238,22 @@ impl BagWriter {
     }
 
     /// [`BagWriter::add_topic`] with the type name and schema of `M`.
-    pub fn add_topic_for<M: RosMessage>(&mut self, name: &str, qos: &Qos) -> Result<TopicId, BagError> {
+    pub fn add_topic_for<M: RosMessage>(
+        &mut self,
+        name: &str,
+        qos: &Qos,
+    ) -> Result<TopicId, BagError> {
         self.add_topic(name, M::TYPE_NAME, &M::schema_text(), qos, "")
     }
 
     /// Serialize `msg` as CDR (little endian, with the encapsulation header)
     /// and write it with log and publish time `stamp_ns`.
-    pub fn write<M: Serialize>(&mut self, topic: TopicId, stamp_ns: u64, msg: &M) -> Result<(), BagError> {
+    pub fn write<M: Serialize>(
+        &mut self,
+        topic: TopicId,
+        stamp_ns: u64,
+        msg: &M,
+    ) -> Result<(), BagError> {
         let mut buf = std::mem::take(&mut self.buf);
         buf.clear();
         buf.extend_from_slice(&cdr_payload_header());
@@ -264,8 +273,16 @@ impl BagWriter {
     }
 
     /// Write an already serialized payload (CDR with encapsulation header).
-    pub fn write_raw(&mut self, topic: TopicId, stamp_ns: u64, payload: &[u8]) -> Result<(), BagError> {
-        let entry = self.topics.get(topic.0).ok_or(BagError::UnknownTopic(topic.0))?;
+    pub fn write_raw(
+        &mut self,
+        topic: TopicId,
+        stamp_ns: u64,
+        payload: &[u8],
+    ) -> Result<(), BagError> {
+        let entry = self
+            .topics
+            .get(topic.0)
+            .ok_or(BagError::UnknownTopic(topic.0))?;
         let channel_id = entry.channel_id;
         let header = mcap::records::MessageHeader {
             channel_id,
@@ -316,7 +333,10 @@ impl BagWriter {
         let _ = writeln!(s, "{ind}version: 9");
         let _ = writeln!(s, "{ind}storage_identifier: mcap");
         let _ = writeln!(s, "{ind}duration:\n{ind}  nanoseconds: {duration}");
-        let _ = writeln!(s, "{ind}starting_time:\n{ind}  nanoseconds_since_epoch: {start}");
+        let _ = writeln!(
+            s,
+            "{ind}starting_time:\n{ind}  nanoseconds_since_epoch: {start}"
+        );
         let _ = writeln!(s, "{ind}message_count: {}", self.count);
         if self.topics.is_empty() {
             let _ = writeln!(s, "{ind}topics_with_message_count: []");
@@ -332,7 +352,11 @@ impl BagWriter {
             for line in t.qos_yaml.lines() {
                 let _ = writeln!(s, "{ind}        {line}");
             }
-            let _ = writeln!(s, "{ind}      type_description_hash: {}", yaml_str(&t.type_hash));
+            let _ = writeln!(
+                s,
+                "{ind}      type_description_hash: {}",
+                yaml_str(&t.type_hash)
+            );
             let _ = writeln!(s, "{ind}    message_count: {}", t.count);
         }
         let _ = writeln!(s, "{ind}compression_format: \"\"");
@@ -340,7 +364,10 @@ impl BagWriter {
         let _ = writeln!(s, "{ind}relative_file_paths:\n{ind}  - {}", yaml_str(&file));
         let _ = writeln!(s, "{ind}files:");
         let _ = writeln!(s, "{ind}  - path: {}", yaml_str(&file));
-        let _ = writeln!(s, "{ind}    starting_time:\n{ind}      nanoseconds_since_epoch: {start}");
+        let _ = writeln!(
+            s,
+            "{ind}    starting_time:\n{ind}      nanoseconds_since_epoch: {start}"
+        );
         let _ = writeln!(s, "{ind}    duration:\n{ind}      nanoseconds: {duration}");
         let _ = writeln!(s, "{ind}    message_count: {}", self.count);
         let _ = writeln!(s, "{ind}custom_data: ~");
@@ -353,7 +380,11 @@ impl BagWriter {
             dir: self.dir.clone(),
             mcap_path: self.mcap_path.clone(),
             message_count: self.count,
-            topic_counts: self.topics.iter().map(|t| (t.name.clone(), t.count)).collect(),
+            topic_counts: self
+                .topics
+                .iter()
+                .map(|t| (t.name.clone(), t.count))
+                .collect(),
             start_ns: if self.count == 0 { 0 } else { self.start_ns },
             end_ns: self.end_ns,
         }
@@ -377,7 +408,9 @@ impl BagWriter {
             writer.finish().map_err(|e| mcap_err(&path, e))?;
             let mut buf = writer.into_inner();
             buf.flush().map_err(|e| BagError::io(&path, e))?;
-            let file = buf.into_inner().map_err(|e| BagError::io(&path, e.into_error()))?;
+            let file = buf
+                .into_inner()
+                .map_err(|e| BagError::io(&path, e.into_error()))?;
             file.sync_all().map_err(|e| BagError::io(&path, e))?;
             Ok(())
         })();
@@ -413,11 +446,13 @@ impl Drop for BagWriter {
 /// A YAML scalar: plain when safe, else double-quoted.
 fn yaml_str(s: &str) -> String {
     let plain = !s.is_empty()
-        && s
-            .chars()
+        && s.chars()
             .all(|c| c.is_ascii_alphanumeric() || matches!(c, '/' | '_' | '-' | '.'))
         && !s.starts_with(['-', '.'])
-        && !matches!(s, "true" | "false" | "null" | "yes" | "no" | "on" | "off" | "~");
+        && !matches!(
+            s,
+            "true" | "false" | "null" | "yes" | "no" | "on" | "off" | "~"
+        );
     if plain {
         s.to_string()
     } else {

@@ -104,12 +104,21 @@ impl Sos {
     /// (−3 dB) at sample rate `fs_hz`, by the bilinear transform with
     /// pre-warping (the same transfer function as `scipy.signal.butter(order,
     /// cutoff_hz, btype, fs=fs_hz)`).
-    pub fn butterworth(kind: Kind, order: usize, cutoff_hz: f64, fs_hz: f64) -> Result<Self, EmgError> {
+    pub fn butterworth(
+        kind: Kind,
+        order: usize,
+        cutoff_hz: f64,
+        fs_hz: f64,
+    ) -> Result<Self, EmgError> {
         if !(1..=16).contains(&order) {
-            return Err(EmgError::Design(format!("filter order {order}: use 1 to 16")));
+            return Err(EmgError::Design(format!(
+                "filter order {order}: use 1 to 16"
+            )));
         }
         if !(fs_hz.is_finite() && fs_hz > 0.0) {
-            return Err(EmgError::Design(format!("sample rate {fs_hz} Hz: must be positive")));
+            return Err(EmgError::Design(format!(
+                "sample rate {fs_hz} Hz: must be positive"
+            )));
         }
         if !(cutoff_hz.is_finite() && cutoff_hz > 0.0 && cutoff_hz < 0.5 * fs_hz) {
             return Err(EmgError::Design(format!(
@@ -261,6 +270,10 @@ mod tests {
         let fs = 10_000.0;
         let f = Sos::butterworth(Kind::LowPass, 4, 5.0, fs).unwrap();
         let analog = 2.0 * ((PI / 8.0).sin() + (3.0 * PI / 8.0).sin()) / (2.0 * PI * 5.0);
-        assert!((f.dc_group_delay() / fs - analog).abs() < 1e-5, "{}", f.dc_group_delay() / fs);
+        assert!(
+            (f.dc_group_delay() / fs - analog).abs() < 1e-5,
+            "{}",
+            f.dc_group_delay() / fs
+        );
     }
 }

@@ -183,7 +183,12 @@ impl EmgConfig {
 
     /// Envelope delay at low frequencies (s): the envelope filter's DC group delay.
     pub fn envelope_delay(&self) -> Result<f64, EmgError> {
-        let lp = Sos::butterworth(Kind::LowPass, self.envelope_order, self.envelope_hz, self.sample_rate)?;
+        let lp = Sos::butterworth(
+            Kind::LowPass,
+            self.envelope_order,
+            self.envelope_hz,
+            self.sample_rate,
+        )?;
         Ok(lp.dc_group_delay() / self.sample_rate)
     }
 }
@@ -361,7 +366,11 @@ impl EmgRecording {
     /// named `t`, `time` or `time_s` holds sample times and is not a channel;
     /// `sample_rate = None` then takes the rate from it (mean spacing).
     /// `columns` picks channels by name (default: every other column).
-    pub fn read_csv(path: &Path, sample_rate: Option<f64>, columns: Option<&[String]>) -> Result<Self, EmgError> {
+    pub fn read_csv(
+        path: &Path,
+        sample_rate: Option<f64>,
+        columns: Option<&[String]>,
+    ) -> Result<Self, EmgError> {
         let csv_err = |row: usize, column: &str, message: String| EmgError::Csv {
             path: path.to_path_buf(),
             row,
@@ -391,7 +400,11 @@ impl EmgRecording {
                 .iter()
                 .map(|c| {
                     header.iter().position(|h| h == c).ok_or_else(|| {
-                        csv_err(1, c, format!("no such column (columns: {})", header.join(", ")))
+                        csv_err(
+                            1,
+                            c,
+                            format!("no such column (columns: {})", header.join(", ")),
+                        )
                     })
                 })
                 .collect::<Result<_, _>>()?,
@@ -430,11 +443,19 @@ impl EmgRecording {
             Some(r) => r,
             None => {
                 let t = time_col.ok_or_else(|| {
-                    csv_err(1, "", "no sample rate given and no time column (t, time or time_s)".into())
+                    csv_err(
+                        1,
+                        "",
+                        "no sample rate given and no time column (t, time or time_s)".into(),
+                    )
                 })?;
                 let span = times[times.len() - 1] - times[0];
-                if !(span > 0.0) {
-                    return Err(csv_err(2, &header[t], "time column does not increase".into()));
+                if span.is_nan() || span <= 0.0 {
+                    return Err(csv_err(
+                        2,
+                        &header[t],
+                        "time column does not increase".into(),
+                    ));
                 }
                 (times.len() - 1) as f64 / span
             }
@@ -454,7 +475,9 @@ impl EmgRecording {
 
     /// Duration (s) from the first to one past the last sample.
     pub fn duration(&self) -> f64 {
-        self.channels.first().map_or(0.0, |c| c.len() as f64 / self.sample_rate)
+        self.channels
+            .first()
+            .map_or(0.0, |c| c.len() as f64 / self.sample_rate)
     }
 
     /// Turn every channel into excitation with `config` (its `sample_rate`
@@ -532,7 +555,12 @@ impl ExcitationTrack {
     /// Fill `out` (one value per excitation group) for time `t`: one channel
     /// drives every group; otherwise channels map to groups by name when every
     /// group name is a channel, else in order (channel count must equal group count).
-    pub fn groups_at(&self, group_names: &[String], t: f64, out: &mut [f64]) -> Result<(), EmgError> {
+    pub fn groups_at(
+        &self,
+        group_names: &[String],
+        t: f64,
+        out: &mut [f64],
+    ) -> Result<(), EmgError> {
         let map = self.group_map(group_names)?;
         for (o, &c) in out.iter_mut().zip(&map) {
             *o = self.at(c, t);
@@ -565,4 +593,45 @@ impl ExcitationTrack {
             ),
         })
     }
+}
+
+/// Process every channel of `recording` and write a CSV with columns
+/// `time` (s) and, per channel, `<name>_envelope` (EMG units) and
+/// `<name>_excitation` ([0, 1]); returns the MVC used per channel.
+/// (`myolattice emg IN.csv --rate HZ [--mvc X] -o OUT.csv`.)
+pub fn write_excitation_csv(
+    recording: &EmgRecording,
+    config: &EmgConfig,
+    out: &Path,
+) -> Result<Vec<f64>, EmgError> {
+    use std::io::Write as _;
+    let cfg = EmgConfig {
+        sample_rate: recording.sample_rate,
+        ..config.clone()
+    };
+    let results: Vec<OfflineEmg> = recording
+        .channels
+        .iter()
+        .map(|c| process_offline(c, &cfg))
+        .collect::<Result<_, _>>()?;
+    let io = |e: std::io::Error| EmgError::Io {
+        path: out.to_path_buf(),
+        source: e,
+    };
+    let mut w = std::io::BufWriter::new(std::fs::File::create(out).map_err(io)?);
+    let mut header = String::from("time");
+    for n in &recording.names {
+        header.push_str(&format!(",{n}_envelope,{n}_excitation"));
+    }
+    writeln!(w, "{header}").map_err(io)?;
+    let len = recording.channels.first().map_or(0, Vec::len);
+    for i in 0..len {
+        let mut line = format!("{:?}", i as f64 / recording.sample_rate);
+        for r in &results {
+            line.push_str(&format!(",{:?},{:?}", r.envelope[i], r.excitation[i]));
+        }
+        writeln!(w, "{line}").map_err(io)?;
+    }
+    w.flush().map_err(io)?;
+    Ok(results.iter().map(|r| r.mvc).collect())
 }

@@ -7,7 +7,10 @@
 //! XML with ASCII data arrays. Numbers are written in shortest round-trip
 //! form, so a reader gets the exact `f64` back.
 
+pub mod series;
 pub mod vtk;
+
+pub use series::{render_fibres_png, ColourBy, SeriesOptions, VtkSeries};
 
 use std::path::{Path, PathBuf};
 

@@ -330,7 +330,7 @@ pub fn write_structured_grid(
     point_fields: &[Field<'_>],
 ) -> Result<(), ExportError> {
     let n = dims[0] * dims[1] * dims[2];
-    if points.len() != n || dims.iter().any(|&d| d == 0) {
+    if points.len() != n || dims.contains(&0) {
         return Err(ExportError::FieldLength {
             name: "Points".into(),
             expected: n,

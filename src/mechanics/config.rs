@@ -33,7 +33,7 @@ pub struct TissueConfig {
 
 impl Default for TissueConfig {
     fn default() -> Self {
-        Self { youngs_modulus: 100e3, damping_time: 5e-3 }
+        Self { youngs_modulus: 300e3, damping_time: 5e-3 }
     }
 }
 

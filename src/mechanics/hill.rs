@@ -368,6 +368,17 @@ impl HillParameters {
 
 /// Forces of one fibre at one instant, with the partial derivatives a
 /// semi-implicit integrator needs. Forces in N, positive = tension.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{HillFibre, HillParameters};
+/// let fib = HillFibre::new(HillParameters { max_isometric_force: 10.0, ..Default::default() }).unwrap();
+/// let f = fib.forces(1.2, -0.5, 0.5); // L_opt = 1 m: l̃ = 1.2, ṽ = −0.05
+/// assert_eq!(f.total(), f.active + f.passive());
+/// // linearised force after a small change (dl, dv): F + ∂F/∂l·dl + ∂F/∂v·dv
+/// let g = fib.forces(1.2 + 1e-6, -0.5, 0.5);
+/// assert!((g.total() - (f.total() + f.d_force_d_length * 1e-6)).abs() < 1e-9);
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct FibreForces {
     /// Normalised length `l̃ = l / L_opt`.

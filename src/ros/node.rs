@@ -281,7 +281,11 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         log::debug!("--log-level {lvl} (use RUST_LOG to change the log level)");
     }
 
-    let mut muscle = load_backend(&opts.backend)?;
+    let mut spec = opts.backend.clone();
+    if spec.model.is_none() && !settings.model.is_empty() {
+        spec.model = Some(settings.model.clone().into());
+    }
+    let mut muscle = load_backend(&spec)?;
     let dt = muscle.dt();
     let groups = muscle.group_names().to_vec();
     let mut input = ActivationInput::new(groups.clone(), input_config(&settings));
@@ -408,6 +412,8 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         last_param_poll: 0.0,
         last_stats: LoopStats::default(),
         last_status_steps: 0,
+        last_fault_log: f64::NEG_INFINITY,
+        fault_logged: 0,
     };
     lp.publish_info(muscle.as_ref(), &outputs);
     let catchup_warn = std::cell::Cell::new(f64::NEG_INFINITY);
@@ -453,7 +459,9 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             lp.stats.overrun_events += 1;
             if now - catchup_warn.get() > settings.warn_interval {
                 catchup_warn.set(now);
-                log::warn!("simulation {skipped} steps behind real time: skipping them (max_catchup_steps {max})");
+                log::warn!(
+                    "simulation {target} steps behind real time: skipping {skipped} (max_catchup_steps {max})"
+                );
             }
             if !settings.use_sim_time {
                 paced_steps += skipped;
@@ -513,7 +521,8 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
     drop(shm.take());
     drop(outputs);
     drop(inputs);
-    node.stop_spinner();
+    // Dropping the node stops its spinner.
+    drop(node);
     let t0 = Instant::now();
     while !spin_thread.is_finished() && t0.elapsed() < Duration::from_secs(2) {
         std::thread::sleep(Duration::from_millis(10));
@@ -521,8 +530,8 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
     if spin_thread.is_finished() {
         let _ = spin_thread.join();
     }
-    drop(node);
     drop(context);
+    log::info!("stopped");
     Ok(())
 }
 
@@ -587,6 +596,8 @@ struct Loop {
     last_param_poll: f64,
     last_stats: LoopStats,
     last_status_steps: u64,
+    last_fault_log: f64,
+    fault_logged: u64,
 }
 
 impl Loop {
@@ -707,7 +718,16 @@ impl Loop {
         }
         if let Err(e) = muscle.step() {
             self.stats.step_errors += 1;
-            log::error!("step failed ({e}); resetting the muscle to rest");
+            if now - self.last_fault_log >= self.settings.warn_interval {
+                let extra = self.stats.step_errors - self.fault_logged;
+                self.fault_logged = self.stats.step_errors;
+                self.last_fault_log = now;
+                log::error!(
+                    "step failed ({e}); resetting the muscle to rest ({} step errors so far, {} since the last report)",
+                    self.stats.step_errors,
+                    extra
+                );
+            }
             muscle.reset();
         }
         self.total_steps += 1;
@@ -715,7 +735,13 @@ impl Loop {
         let state = muscle.state();
         if !state_is_finite(state) {
             self.stats.non_finite_states += 1;
-            log::error!("non-finite muscle state; resetting to rest (nothing published)");
+            if now - self.last_fault_log >= self.settings.warn_interval {
+                self.last_fault_log = now;
+                log::error!(
+                    "non-finite muscle state; resetting to rest, nothing published ({} so far)",
+                    self.stats.non_finite_states
+                );
+            }
             muscle.reset();
             return;
         }

@@ -1,15 +1,76 @@
 //! Adapter from [`crate::mechanics::Muscle`] to [`MuscleBackend`]: the only file
 //! that calls the mechanics API.
 
-use super::backend::{BackendError, MuscleBackend, SyntheticMuscle};
+use super::backend::{BackendError, BackendInfo, MuscleBackend};
+use crate::mechanics::{MechanicsConfig, Muscle, MuscleState};
 use crate::model::MuscleModel;
+use nalgebra::Vector3;
 use std::path::Path;
 
-/// Builds the real muscle from a model and an optional mechanics config file.
+/// The real muscle behind the node.
+pub struct RealMuscle {
+    muscle: Muscle,
+    info: BackendInfo,
+}
+
+/// Builds the real muscle from a model and an optional mechanics config file (YAML).
 pub fn build(model: MuscleModel, source: String, config: Option<&Path>) -> Result<Box<dyn MuscleBackend>, BackendError> {
-    // The mechanics `Muscle` is not implemented yet: fall back to the synthetic
-    // stand-in so the node runs. Replace with the real adapter when it lands.
-    let _ = config;
-    log::warn!("mechanics::Muscle not available yet: running the synthetic stand-in muscle");
-    Ok(Box::new(SyntheticMuscle::from_model(model, source, 1e-3)))
+    let config = match config {
+        None => MechanicsConfig::default(),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| BackendError::Config { path: p.to_path_buf(), reason: e.to_string() })?;
+            MechanicsConfig::from_yaml_str(&text, &p.display().to_string())
+                .map_err(|e| BackendError::Config { path: p.to_path_buf(), reason: e.to_string() })?
+        }
+    };
+    let muscle = Muscle::new(&model, &config).map_err(|e| BackendError::Muscle(e.to_string()))?;
+    let k = model.solid.knots();
+    let info = BackendInfo {
+        name: model.name.clone(),
+        format_version: crate::model::FORMAT_VERSION.to_string(),
+        source,
+        knots: [k[0].knots().to_vec(), k[1].knots().to_vec(), k[2].knots().to_vec()],
+        aponeuroses: model.aponeuroses.iter().map(|f| format!("{f:?}")).collect(),
+        rest_volume: muscle.state().rest_volume,
+        rest_muscle_tendon_length: muscle.rest_muscle_tendon_length(),
+        model_hash: crate::shm::fnv1a64(model.to_yaml_string().as_bytes()),
+    };
+    Ok(Box::new(RealMuscle { muscle, info }))
+}
+
+impl MuscleBackend for RealMuscle {
+    fn dt(&self) -> f64 {
+        self.muscle.dt()
+    }
+    fn group_names(&self) -> &[String] {
+        self.muscle.group_names()
+    }
+    fn fibre_group(&self, fibre: usize) -> usize {
+        self.muscle.fibre_group(fibre)
+    }
+    fn set_group_excitations(&mut self, values: &[f64]) -> Result<(), String> {
+        self.muscle.set_group_excitations(values).map_err(|e| e.to_string())
+    }
+    fn step(&mut self) -> Result<(), String> {
+        self.muscle.step().map(|_| ()).map_err(|e| e.to_string())
+    }
+    fn state(&self) -> &MuscleState {
+        self.muscle.state()
+    }
+    fn reset(&mut self) {
+        self.muscle.reset()
+    }
+    fn fibre_polyline(&self, fibre: usize, samples: usize, out: &mut Vec<Vector3<f64>>) {
+        out.clear();
+        if fibre < self.muscle.fibre_count() {
+            out.extend(self.muscle.fibre_polyline(fibre, samples));
+        }
+    }
+    fn info(&self) -> BackendInfo {
+        self.info.clone()
+    }
+    fn model(&self) -> Option<&MuscleModel> {
+        Some(self.muscle.model())
+    }
 }

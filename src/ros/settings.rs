@@ -23,6 +23,7 @@
 //! | `shm.prefix` | string | `` | iceoryx2 file prefix (start-up only; empty: default) |
 //! | `shm.root_path` | string | `` | iceoryx2 root folder (start-up only; empty: default) |
 //! | `reset_service_mapping` | string | `enhanced` | `enhanced` (Fast DDS), `cyclone` or `basic` (start-up only) |
+//! | `model` | string | `` | model file if `--model` is not given; empty: bundled soleus (start-up only) |
 //! | `use_sim_time` | bool | false | follow `/clock` (rosgraph_msgs/Clock); built in |
 //!
 //! Every parameter can be set at start-up (`-p`, `--params-file`); all but the
@@ -70,6 +71,7 @@ pub fn declarations() -> Vec<ParamDecl> {
         d("shm.prefix", String(std::string::String::new()), true, "iceoryx2 file prefix"),
         d("shm.root_path", String(std::string::String::new()), true, "iceoryx2 root folder"),
         d("reset_service_mapping", String("enhanced".into()), true, "enhanced, cyclone or basic"),
+        d("model", String(std::string::String::new()), true, "model file; empty: --model or the bundled soleus"),
     ]
 }
 
@@ -127,6 +129,8 @@ pub struct Settings {
     pub shm_root_path: String,
     /// Service mapping of `~/reset`.
     pub reset_service_mapping: String,
+    /// Model file from the `model` parameter (empty: none).
+    pub model: String,
     /// Follow /clock.
     pub use_sim_time: bool,
 }
@@ -244,6 +248,7 @@ impl Settings {
             shm_prefix: s("shm.prefix")?,
             shm_root_path: s("shm.root_path")?,
             reset_service_mapping: s("reset_service_mapping")?,
+            model: s("model")?,
             use_sim_time: m.get("use_sim_time").and_then(|v| v.as_bool()).unwrap_or(false),
         })
     }

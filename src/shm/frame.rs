@@ -226,6 +226,11 @@ impl ShmLayout {
         }
     }
 
+    /// Layout of the frames of `muscle` (its state's sizes and [`model_hash`] of its model).
+    pub fn for_muscle(muscle: &crate::mechanics::Muscle) -> Self {
+        Self::for_state(muscle.state(), model_hash(muscle.model()))
+    }
+
     /// Number of control points.
     pub fn n_points(&self) -> usize {
         self.lattice_size.iter().map(|&n| n as usize).product()
@@ -372,6 +377,11 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
     let mut h = Fnv1a::new();
     h.write(bytes);
     h.finish()
+}
+
+/// Hash of a muscle model: FNV-1a 64 of its YAML form (name, labels, solid).
+pub fn model_hash(model: &crate::model::MuscleModel) -> u64 {
+    fnv1a64(model.to_yaml_string().as_bytes())
 }
 
 /// Hash of a model (or anything serialisable that identifies it): FNV-1a 64 of

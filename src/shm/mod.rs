@@ -24,10 +24,14 @@
 //! ```text
 //! // once, after the muscle is built (namespace and node name from --ros-args):
 //! let mut shm = ShmPublisher::new(&ShmConfig::new(service_name_for(&ns, &node_name)?),
-//!                                 &ShmLayout::for_state(muscle.state(), model_hash_of(muscle.model())))?;
+//!                                 &ShmLayout::for_muscle(&muscle))?;
 //! // after every muscle.step():
 //! shm.publish(muscle.state())?;
 //! ```
+//!
+//! `ShmError` is a `thiserror` error (converts into `anyhow::Error`). Recreate the
+//! publisher with a new layout if the node swaps the model. Keep `root_path` short:
+//! iceoryx2 puts Unix sockets under it (path limit 108 bytes).
 //!
 //! [`ShmPublisher`] and [`ShmSubscriber`] are `Send`, so the publisher may be
 //! built on one thread and moved into the simulation thread.
@@ -69,9 +73,9 @@ mod subscriber;
 use std::path::PathBuf;
 
 pub use frame::{
-    check_header, fnv1a64, header_field_offsets, model_hash_of, ShmFibre, ShmFrameHeader,
-    ShmLayout, ShmPoint, ShmWord, FIBRE_STRIDE, HEADER_TYPE_NAME, LAYOUT_VERSION, MAGIC,
-    MAX_JOINT_TORQUES, POINT_STRIDE, WORD_TYPE_NAME,
+    check_header, fnv1a64, header_field_offsets, model_hash, model_hash_of, ShmFibre,
+    ShmFrameHeader, ShmLayout, ShmPoint, ShmWord, FIBRE_STRIDE, HEADER_TYPE_NAME, LAYOUT_VERSION,
+    MAGIC, MAX_JOINT_TORQUES, POINT_STRIDE, WORD_TYPE_NAME,
 };
 pub use publisher::ShmPublisher;
 pub use subscriber::{ShmFrame, ShmSubscriber};
@@ -329,10 +333,10 @@ pub fn remove_iceoryx_files(config: &ShmConfig) -> std::io::Result<usize> {
     let mut removed = 0;
     if let Ok(entries) = std::fs::read_dir("/dev/shm") {
         for entry in entries.flatten() {
-            if entry.file_name().to_string_lossy().starts_with(prefix) {
-                if std::fs::remove_file(entry.path()).is_ok() {
-                    removed += 1;
-                }
+            if entry.file_name().to_string_lossy().starts_with(prefix)
+                && std::fs::remove_file(entry.path()).is_ok()
+            {
+                removed += 1;
             }
         }
     }

@@ -41,7 +41,7 @@ def exported(tmp_path_factory):
         pytest.skip(f"{MODEL} missing")
     out = tmp_path_factory.mktemp("vtk")
     r = run("export", MODEL, "--vtk", out / "soleus", check=False)
-    if r.returncode != 0 and "not yet" in r.stderr:
+    if r.returncode != 0 and any(k in r.stderr for k in ("not yet", "not implemented")):
         pytest.skip("export --vtk not wired yet")
     assert r.returncode == 0, r.stderr
     r2 = run("export", MODEL, "--vtk", out / "legacy.vtk")

@@ -268,20 +268,11 @@ def test_curves_match_independent_formulas(curves):
         assert float(f_v(0.0)) == pytest.approx(1.0, abs=1e-12)
 
 
-def test_activation_trace_matches_scipy(curves):
+def scipy_trace(t, e, a0):
+    """Step-by-step DOP853 integration of the ODE, zero-order-hold excitation."""
     from scipy.integrate import solve_ivp
 
-    if curves["name"] != "default":
-        pytest.skip("activation uses the default dynamics in both cases")
-    act = curves["act"]
-    t, e, a = act["t"], act["excitation"], act["activation"]
-    assert np.all((a >= 0.01) & (a <= 1.0)), "activation leaves [min_activation, 1]"
-    assert np.all(np.isfinite(act["da_dt"]))
-    # the written derivative is the ODE's right-hand side
-    err, i = close(act["da_dt"], adot(a, e))
-    assert err < TOL, f"da_dt differs from the formula by {err:.3e} at t={t[i]}"
-    # integrate step by step with zero-order-hold excitation, tight tolerances
-    ref = [a[0]]
+    ref = [a0]
     for k in range(len(t) - 1):
         sol = solve_ivp(
             lambda _t, y, ek=e[k]: adot(y, ek),
@@ -292,10 +283,28 @@ def test_activation_trace_matches_scipy(curves):
             atol=1e-14,
         )
         ref.append(sol.y[0, -1])
-    ref = np.array(ref)
-    worst = float(np.abs(a - ref).max())
-    # documented accuracy of the 1 ms step: <= 1.6e-7 per step (measured worst here: 1.7e-7)
-    assert worst < 1e-6, f"activation trace deviates from scipy by {worst:.3e}"
+    return np.array(ref)
+
+
+def test_activation_trace_matches_scipy(curves, tmp_path):
+    if curves["name"] != "default":
+        pytest.skip("activation uses the default dynamics in both cases")
+    act = curves["act"]
+    t, e, a = act["t"], act["excitation"], act["activation"]
+    assert np.all((a >= 0.01) & (a <= 1.0)), "activation leaves [min_activation, 1]"
+    assert np.all(np.isfinite(act["da_dt"]))
+    # the written derivative is the ODE's right-hand side
+    err, i = close(act["da_dt"], adot(a, e))
+    assert err < TOL, f"da_dt differs from the formula by {err:.3e} at t={t[i]}"
+    worst = float(np.abs(a - scipy_trace(t, e, a[0])).max())
+    # one RK4 step per 1 ms: documented <= 2.8e-6 per step (measured 3.0e-6 here)
+    assert worst < 1e-5, f"activation trace deviates from scipy by {worst:.3e}"
+    # halving the sub-step converges towards scipy (RK4: ~16x per halving)
+    run_curves(tmp_path, ["--no-plots", "--max-substep", "0.0005"])
+    fine = read_csv(tmp_path / "activation.csv")
+    assert np.array_equal(fine["excitation"], e)
+    worst_fine = float(np.abs(fine["activation"] - scipy_trace(t, e, a[0])).max())
+    assert worst_fine < 5e-7 and worst_fine < worst / 5, (worst, worst_fine)
     # rises while excited, falls after, and relaxes to the floor
     on = (t > 0.0105) & (t < 0.2)
     assert np.all(np.diff(a[on]) > 0)

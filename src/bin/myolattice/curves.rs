@@ -12,6 +12,11 @@
 //!   then 0, clamped to the minimum activation), `activation` at the start of
 //!   the step that applies `excitation`, and the ODE's `ȧ(activation, excitation)`;
 //! - `force_length.png`, `force_velocity.png`, `activation.png`.
+//!
+//! The activation dynamics come from the flags or from `--config FILE` (the
+//! `activation` section of a mechanics configuration). The simulation builds its
+//! fibres with OpenSim's default curve shapes, which are also this command's
+//! defaults.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -19,8 +24,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{ensure, Context};
 use clap::Args;
-use myolattice::mechanics::{ActivationDynamics, DeGrooteFregly2016};
-use plotters::prelude::*;
+use myolattice::mechanics::{ActivationDynamics, DeGrooteFregly2016, MechanicsConfig};
+use myolattice::plot::{self, Series};
 
 /// Arguments of `myolattice curves`.
 #[derive(Debug, Args)]
@@ -49,6 +54,10 @@ pub struct CurvesArgs {
     /// Width scale of the active force–length curve (≥ 1; OpenSim default 1).
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub active_width_scale: f64,
+    /// Mechanics configuration (YAML, see config/): its `activation` section
+    /// replaces the activation flags below.
+    #[arg(long, conflicts_with_all = ["tau_activation", "tau_deactivation", "smoothing_b", "min_activation", "max_substep"])]
+    pub config: Option<PathBuf>,
     /// Activation time constant τa (s).
     #[arg(long, default_value_t = 0.015, allow_negative_numbers = true)]
     pub tau_activation: f64,
@@ -107,12 +116,21 @@ pub fn run(args: CurvesArgs) -> anyhow::Result<()> {
         active_force_width_scale: args.active_width_scale,
     };
     curves.validate()?;
-    let act = ActivationDynamics {
-        tau_activation: args.tau_activation,
-        tau_deactivation: args.tau_deactivation,
-        smoothing_b: args.smoothing_b,
-        min_activation: args.min_activation,
-        max_substep: args.max_substep,
+    let act = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            MechanicsConfig::from_yaml_str(&text, &path.display().to_string())
+                .with_context(|| format!("invalid configuration {}", path.display()))?
+                .activation
+        }
+        None => ActivationDynamics {
+            tau_activation: args.tau_activation,
+            tau_deactivation: args.tau_deactivation,
+            smoothing_b: args.smoothing_b,
+            min_activation: args.min_activation,
+            max_substep: args.max_substep,
+        },
     };
     act.validate()?;
     let dir = &args.output;
@@ -176,53 +194,59 @@ pub fn run(args: CurvesArgs) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))?;
 
     if !args.no_plots {
-        let text = register_font();
-        let fl_png = dir.join("force_length.png");
-        line_png(
-            &fl_png,
-            text,
+        let col = |v: &[(f64, f64, f64)], f: fn(&(f64, f64, f64)) -> (f64, f64)| {
+            v.iter().map(f).collect::<Vec<_>>()
+        };
+        let (al, pe, tot) = (
+            col(&fl, |p| (p.0, p.1)),
+            col(&fl, |p| (p.0, p.2)),
+            col(&fl, |p| (p.0, p.1 + p.2)),
+        );
+        plot::line_chart(
+            dir.join("force_length.png"),
             "DeGroote–Fregly 2016 force–length",
             "normalised fibre length",
             "normalised force",
             &[
-                ("active f_AL", fl.iter().map(|p| (p.0, p.1)).collect(), RED),
-                (
-                    "passive f_PE",
-                    fl.iter().map(|p| (p.0, p.2)).collect(),
-                    BLUE,
-                ),
-                (
-                    "total (a = 1)",
-                    fl.iter().map(|p| (p.0, p.1 + p.2)).collect(),
-                    BLACK,
-                ),
+                Series {
+                    name: "active f_AL",
+                    points: &al,
+                },
+                Series {
+                    name: "passive f_PE",
+                    points: &pe,
+                },
+                Series {
+                    name: "total (a = 1)",
+                    points: &tot,
+                },
             ],
         )?;
-        line_png(
-            &dir.join("force_velocity.png"),
-            text,
+        plot::line_chart(
+            dir.join("force_velocity.png"),
             "DeGroote–Fregly 2016 force–velocity",
-            "normalised fibre velocity (−1 = max shortening)",
+            "normalised fibre velocity (−1 = maximum shortening)",
             "force–velocity multiplier",
-            &[("f_V", fv.clone(), RED)],
+            &[Series {
+                name: "f_V",
+                points: &fv,
+            }],
         )?;
-        line_png(
-            &dir.join("activation.png"),
-            text,
+        let (ex, ac) = (col(&trace, |p| (p.0, p.1)), col(&trace, |p| (p.0, p.2)));
+        plot::line_chart(
+            dir.join("activation.png"),
             "Activation dynamics (De Groote 2016), dt = 1 ms",
             "time (s)",
             "excitation / activation",
             &[
-                (
-                    "excitation",
-                    trace.iter().map(|p| (p.0, p.1)).collect(),
-                    BLUE,
-                ),
-                (
-                    "activation",
-                    trace.iter().map(|p| (p.0, p.2)).collect(),
-                    RED,
-                ),
+                Series {
+                    name: "excitation",
+                    points: &ex,
+                },
+                Series {
+                    name: "activation",
+                    points: &ac,
+                },
             ],
         )?;
     }
@@ -231,93 +255,4 @@ pub fn run(args: CurvesArgs) -> anyhow::Result<()> {
         dir.display()
     );
     Ok(())
-}
-
-/// Registers a sans-serif font for plot text from common system locations;
-/// returns whether one was found (plots are drawn without text otherwise).
-fn register_font() -> bool {
-    const CANDIDATES: &[&str] = &[
-        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-        "/usr/share/fonts/TTF/DejaVuSans.ttf",
-        "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-        "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-    ];
-    for path in CANDIDATES {
-        if let Ok(bytes) = std::fs::read(path) {
-            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-            if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
-                return true;
-            }
-        }
-    }
-    log::warn!("no system font found: plots are drawn without text");
-    false
-}
-
-type Series = (&'static str, Vec<(f64, f64)>, RGBColor);
-
-fn line_png(
-    path: &Path,
-    text: bool,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-) -> anyhow::Result<()> {
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, 0.0f64, f64::MIN);
-    for (_, pts, _) in series {
-        for &(x, y) in pts.iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
-            x0 = x0.min(x);
-            x1 = x1.max(x);
-            y0 = y0.min(y);
-            y1 = y1.max(y);
-        }
-    }
-    ensure!(x0 < x1, "nothing to plot in {}", path.display());
-    let y1 = if y1 > y0 {
-        y1 + 0.05 * (y1 - y0)
-    } else {
-        y0 + 1.0
-    };
-    let draw = || -> Result<(), Box<dyn std::error::Error>> {
-        let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-        root.fill(&WHITE)?;
-        let mut builder = ChartBuilder::on(&root);
-        builder.margin(20);
-        if text {
-            builder
-                .caption(title, ("sans-serif", 26))
-                .x_label_area_size(50)
-                .y_label_area_size(60);
-        }
-        let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1)?;
-        let mut mesh = chart.configure_mesh();
-        if text {
-            mesh.x_desc(x_label).y_desc(y_label);
-        } else {
-            mesh.disable_x_axis().disable_y_axis();
-        }
-        mesh.draw()?;
-        for (name, pts, colour) in series {
-            let colour = *colour;
-            let s =
-                chart.draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(2)))?;
-            if text {
-                s.label(*name).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-                });
-            }
-        }
-        if text {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .position(SeriesLabelPosition::UpperLeft)
-                .draw()?;
-        }
-        root.present()?;
-        Ok(())
-    };
-    draw().map_err(|e| anyhow::anyhow!("cannot draw {}: {e}", path.display()))
 }
