@@ -61,7 +61,11 @@ fn bench(c: &mut Criterion) {
     c.bench_function("node/build_and_serialize_markers", |b| {
         b.iter(|| {
             myolattice::ros::markers::build(&m, &settings, t, &mut markers, &mut scratch);
-            black_box(cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&markers).unwrap().len())
+            black_box(
+                cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&markers)
+                    .unwrap()
+                    .len(),
+            )
         })
     });
 }

@@ -13,7 +13,9 @@
 use std::path::PathBuf;
 
 use myolattice::architecture::soleus::{self, REGIONS};
-use myolattice::architecture::{fit_fibre_set, measure_fibres, sobol_seeds, FibreSet, FibreSummary};
+use myolattice::architecture::{
+    fit_fibre_set, measure_fibres, sobol_seeds, FibreSet, FibreSummary,
+};
 use myolattice::model::MuscleModel;
 
 /// Lattice sizes [u, v, w] per region (cubic in every direction).
@@ -73,7 +75,10 @@ fn main() -> anyhow::Result<()> {
         let (name, file) = if r == 0 {
             ("soleus".to_string(), "soleus.yaml".to_string())
         } else {
-            (format!("soleus_{}", REGIONS[r]), format!("soleus_{}.yaml", REGIONS[r]))
+            (
+                format!("soleus_{}", REGIONS[r]),
+                format!("soleus_{}.yaml", REGIONS[r]),
+            )
         };
         let mut model = MuscleModel::new(&name, REGIONS[r], fit.solid.clone());
         model.description = format!(

@@ -51,6 +51,9 @@ struct Args {
     /// Maximum number of consumers.
     #[arg(long, default_value_t = 8)]
     max_subscribers: usize,
+    /// Frames buffered per consumer before the oldest is dropped.
+    #[arg(long, default_value_t = 16)]
+    buffer: usize,
     /// Wait until this many consumers are connected before publishing.
     #[arg(long, default_value_t = 0)]
     wait_subscribers: usize,
@@ -121,6 +124,7 @@ fn main() -> Result<()> {
     config.prefix = args.prefix.clone();
     config.root_path = args.root.clone();
     config.max_subscribers = args.max_subscribers;
+    config.subscriber_buffer = args.buffer;
     let mut publisher = ShmPublisher::new(&config, &layout)
         .with_context(|| format!("creating shm publisher on {:?}", config.service_name))?;
     let mut log = match &args.log {

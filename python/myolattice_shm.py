@@ -282,6 +282,13 @@ class ShmConsumer:
         import iceoryx2 as iox2
 
         self._iox2 = iox2
+        root_len = len(str(root_path).rstrip("/")) + 1 if root_path is not None else len("/tmp/iceoryx2/")
+        sock_len = root_len + len(prefix if prefix is not None else "iox2_") + 45
+        if sock_len > 107:
+            raise ValueError(
+                f"root_path + prefix too long: iceoryx2's event socket path would be up to {sock_len} "
+                "bytes, the Unix limit is 107; use a shorter root path"
+            )
         cfg = iox2.config.default()
         if prefix is not None:
             cfg.global_cfg.prefix = iox2.FileName.new(prefix)

@@ -3,7 +3,7 @@
 #
 # Usage:
 #   scripts/fuzz.sh list                  list the targets
-#   scripts/fuzz.sh smoke                 build all targets, run each over its seed corpus once (-runs=0)
+#   scripts/fuzz.sh smoke                 build all targets, run each over its seeds once (-runs=0)
 #   scripts/fuzz.sh TARGET [SECONDS]      fuzz one target (default 60 s)
 #   scripts/fuzz.sh all [SECONDS]         fuzz every target in turn (default 60 s each)
 #
@@ -18,8 +18,9 @@
 #   FUZZ_JOBS          parallel fuzzing jobs for one target (default 1)
 #   FUZZ_ARGS          extra libFuzzer arguments (e.g. "-max_len=8192")
 #
-# New inputs found while fuzzing go to fuzz/corpus/TARGET (keep the interesting
-# ones as seeds); crashes go to fuzz/artifacts/TARGET/. Reproduce a crash with
+# Seeds (committed) are in fuzz/seeds/TARGET; inputs found while fuzzing go to
+# fuzz/corpus/TARGET and crashes to fuzz/artifacts/TARGET/ (both git-ignored;
+# copy a small interesting input into seeds/ to keep it). Reproduce a crash with
 #   scripts/fuzz.sh TARGET 0 fuzz/artifacts/TARGET/crash-...   (runs just that input)
 set -euo pipefail
 
@@ -59,9 +60,14 @@ run_target() {
   if [[ $# -gt 0 ]]; then
     "$(binary "$t")" "${args[@]}" "$@"
   elif [[ "$secs" == smoke ]]; then
-    "$(binary "$t")" "${args[@]}" -runs=0 "$FUZZ/corpus/$t"
+    "$(binary "$t")" "${args[@]}" -runs=0 "$FUZZ/seeds/$t"
   else
-    "$(binary "$t")" "${args[@]}" -max_total_time="$secs" -jobs="$JOBS" -workers="$JOBS" "$FUZZ/corpus/$t"
+    if [[ "$JOBS" -gt 1 ]]; then
+      # libFuzzer writes one fuzz-N.log per job into the working directory
+      args+=(-jobs="$JOBS" -workers="$JOBS")
+      cd "$FUZZ/artifacts/$t"
+    fi
+    "$(binary "$t")" "${args[@]}" -max_total_time="$secs" "$FUZZ/corpus/$t" "$FUZZ/seeds/$t"
   fi
 }
 

@@ -30,7 +30,10 @@ fn cvsf_interpolates_every_digitised_point() {
             .iter()
             .map(|d| (cvsf.point(d.params[0], d.params[1], d.params[2]) - d.point).norm())
             .fold(0.0, f64::max);
-        assert!(worst < 1e-9, "noise {noise}: CVSF misses a digitised point by {worst} m");
+        assert!(
+            worst < 1e-9,
+            "noise {noise}: CVSF misses a digitised point by {worst} m"
+        );
         // ends of every fibre at ũ = 0 and 1
         assert!(pts.iter().all(|d| (0.0..=1.0).contains(&d.params[0])));
     }
@@ -50,7 +53,10 @@ fn cvsf_is_c1() {
             (cvsf.point(u, v + h, w) - cvsf.point(u, v - h, w)) / (2.0 * h),
             (cvsf.point(u, v, w + h) - cvsf.point(u, v, w - h)) / (2.0 * h),
         ]);
-        assert!((j - fd).norm() < 1e-5 * j.norm(), "at ({u},{v},{w}): {j} vs {fd}");
+        assert!(
+            (j - fd).norm() < 1e-5 * j.norm(),
+            "at ({u},{v},{w}): {j} vs {fd}"
+        );
     }
     // Sweep each direction: the largest change of J between neighbouring samples
     // halves when the step halves (a jump in J, i.e. a C¹ break, would not).
@@ -70,7 +76,10 @@ fn cvsf_is_c1() {
     };
     for dir in 0..3 {
         let (a, b) = (sweep(dir, 2000), sweep(dir, 4000));
-        assert!(b < 0.6 * a, "direction {dir}: Jacobian jump does not shrink ({a} -> {b})");
+        assert!(
+            b < 0.6 * a,
+            "direction {dir}: Jacobian jump does not shrink ({a} -> {b})"
+        );
     }
 }
 
@@ -80,7 +89,10 @@ fn fit_error_falls_with_lattice_refinement() {
     let mut rms = Vec::new();
     for n in [4usize, 6, 9, 14] {
         let fit = fit_fibre_set(&set, [n, n, n], [3, 3, 3]).unwrap();
-        eprintln!("lattice {n}^3: rms {:.3e} m, max {:.3e} m", fit.residual.rms, fit.residual.max);
+        eprintln!(
+            "lattice {n}^3: rms {:.3e} m, max {:.3e} m",
+            fit.residual.rms, fit.residual.max
+        );
         assert!(fit.residual.max >= fit.residual.rms);
         rms.push(fit.residual.rms);
     }
@@ -110,7 +122,12 @@ fn fitted_faces_u0_u1_are_fibre_ends() {
 
 /// An affinely sheared block: fibres of length `l` at angle `alpha` to both faces.
 fn sheared_block(alpha: f64, l: f64) -> BSplineSolid {
-    let b = BSplineSolid::from_box([4, 5, 3], [3, 3, 2], Vector3::zeros(), Vector3::new(1.0, 1.0, 1.0));
+    let b = BSplineSolid::from_box(
+        [4, 5, 3],
+        [3, 3, 2],
+        Vector3::zeros(),
+        Vector3::new(1.0, 1.0, 1.0),
+    );
     let a = Matrix3::from_columns(&[
         Vector3::new(l * alpha.cos(), l * alpha.sin(), 0.0),
         Vector3::new(0.03, 0.0, 0.0),
@@ -127,7 +144,10 @@ fn pennation_and_length_of_sheared_block_are_exact() {
         for s in sobol_seeds(20) {
             let ps = pennation(&solid, s[0], s[1], FibreEnd::Start).unwrap();
             let pe = pennation(&solid, s[0], s[1], FibreEnd::End).unwrap();
-            assert!((ps - alpha).abs() < 1e-12 && (pe - alpha).abs() < 1e-12, "{deg}: {ps} {pe}");
+            assert!(
+                (ps - alpha).abs() < 1e-12 && (pe - alpha).abs() < 1e-12,
+                "{deg}: {ps} {pe}"
+            );
             assert!((fibre_length(&solid, s[0], s[1]) - 0.04).abs() < 1e-14);
         }
     }
@@ -137,7 +157,8 @@ fn pennation_and_length_of_sheared_block_are_exact() {
 fn arc_length_meets_1e9_relative() {
     // u-curves are curved cubics (non-uniform knots): compare against an
     // independent composite Simpson rule on 400 000 panels.
-    let ku = KnotVector::try_new(vec![0.0, 0.0, 0.0, 0.0, 0.2, 0.7, 1.0, 1.0, 1.0, 1.0], 3).unwrap();
+    let ku =
+        KnotVector::try_new(vec![0.0, 0.0, 0.0, 0.0, 0.2, 0.7, 1.0, 1.0, 1.0, 1.0], 3).unwrap();
     let kv = KnotVector::uniform(3, 2);
     let kw = KnotVector::uniform(2, 1);
     let mut pts = Vec::new();
@@ -209,6 +230,11 @@ fn cvsf_and_fit_agree_on_measures() {
         assert!((lc - lf).abs() < 1e-3 * lc, "{lc} vs {lf}");
         let pc = pennation(&cvsf, s[0], s[1], FibreEnd::Start).unwrap();
         let pf = pennation(&fit.solid, s[0], s[1], FibreEnd::Start).unwrap();
-        assert!((pc - pf).abs() < 0.3f64.to_radians(), "{} vs {}", pc.to_degrees(), pf.to_degrees());
+        assert!(
+            (pc - pf).abs() < 0.3f64.to_radians(),
+            "{} vs {}",
+            pc.to_degrees(),
+            pf.to_degrees()
+        );
     }
 }

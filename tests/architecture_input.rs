@@ -30,7 +30,13 @@ fn err(text: &str) -> String {
 fn with_line(n: usize, line: &str) -> String {
     GOOD.lines()
         .enumerate()
-        .map(|(i, l)| if i + 1 == n { line.to_string() } else { l.to_string() })
+        .map(|(i, l)| {
+            if i + 1 == n {
+                line.to_string()
+            } else {
+                l.to_string()
+            }
+        })
         .collect::<Vec<_>>()
         .join("\n")
         + "\n"
@@ -72,7 +78,10 @@ fn columns_in_any_order_with_regions_and_comments() {
         b,0,0,0,0,0,0\nb,0,0,2,1,0,0\nb,0,1,0,0,1,0\nb,0,1,2,1,1,0\n\
         b,1,0,0,0,0,1\nb,1,0,2,1,0,1\nb,1,1,0,0,1,1\nb,1,1,2,1,1,1\n";
     let sets = parse(text).unwrap();
-    assert_eq!(sets.iter().map(|s| s.region.as_str()).collect::<Vec<_>>(), ["a", "b"]);
+    assert_eq!(
+        sets.iter().map(|s| s.region.as_str()).collect::<Vec<_>>(),
+        ["a", "b"]
+    );
     assert_eq!(sets[1].layers[0].fibres[0].points[1].x, 2.0);
     assert_eq!(sets[0].layers[0].fibres[0].rows[0], 3);
 }
@@ -83,11 +92,20 @@ fn missing_column_names_it_and_row_1() {
     let text: String = text
         .lines()
         .enumerate()
-        .map(|(i, l)| if i == 0 { l.to_string() } else { l.rsplitn(2, ',').nth(1).unwrap().to_string() })
+        .map(|(i, l)| {
+            if i == 0 {
+                l.to_string()
+            } else {
+                l.rsplit_once(',').unwrap().0.to_string()
+            }
+        })
         .collect::<Vec<_>>()
         .join("\n");
     let e = err(&text);
-    assert!(e.contains("row 1") && e.contains("missing column 'z'"), "{e}");
+    assert!(
+        e.contains("row 1") && e.contains("missing column 'z'"),
+        "{e}"
+    );
     let e = err("fibre,point,x,y,z\n0,0,0,0,0\n");
     assert!(e.contains("row 1") && e.contains("'layer'"), "{e}");
 }
@@ -104,7 +122,10 @@ fn too_few_points_names_the_row() {
         .join("\n");
     let e = err(&text);
     assert!(e.contains("row 5") && e.contains("only 1 point"), "{e}");
-    assert!(matches!(parse(&text), Err(FibreSetError::TooFewPoints { row: 5, .. })));
+    assert!(matches!(
+        parse(&text),
+        Err(FibreSetError::TooFewPoints { row: 5, .. })
+    ));
 }
 
 #[test]
@@ -113,17 +134,30 @@ fn duplicate_index_names_both_rows() {
     let e = err(&text);
     assert!(e.contains("duplicate index"), "{e}");
     assert!(e.contains("row 11") && e.contains("row 10"), "{e}");
-    assert!(matches!(parse(&text), Err(FibreSetError::DuplicateIndex { row: 11, first_row: 10, .. })));
+    assert!(matches!(
+        parse(&text),
+        Err(FibreSetError::DuplicateIndex {
+            row: 11,
+            first_row: 10,
+            ..
+        })
+    ));
 }
 
 #[test]
 fn nan_and_infinite_and_garbage_name_row_and_field() {
     let e = err(&with_line(7, "1,0,0,0,NaN,5"));
-    assert!(e.contains("row 7") && e.contains("field 'y'") && e.contains("not finite"), "{e}");
+    assert!(
+        e.contains("row 7") && e.contains("field 'y'") && e.contains("not finite"),
+        "{e}"
+    );
     let e = err(&with_line(4, "0,0,2,inf,1,0"));
     assert!(e.contains("row 4") && e.contains("field 'x'"), "{e}");
     let e = err(&with_line(3, "0,0,1,10,0,abc"));
-    assert!(e.contains("row 3") && e.contains("field 'z'") && e.contains("'abc'"), "{e}");
+    assert!(
+        e.contains("row 3") && e.contains("field 'z'") && e.contains("'abc'"),
+        "{e}"
+    );
     let e = err(&with_line(3, "0,zero,1,10,0,0"));
     assert!(e.contains("row 3") && e.contains("field 'fibre'"), "{e}");
     let e = err(&with_line(3, "0,0,1,10,0"));
@@ -141,7 +175,10 @@ fn single_fibre_layer_names_the_row() {
         .collect::<Vec<_>>()
         .join("\n");
     let e = err(&text);
-    assert!(e.contains("row 7") && e.contains("layer 1") && e.contains("only one fibre"), "{e}");
+    assert!(
+        e.contains("row 7") && e.contains("layer 1") && e.contains("only one fibre"),
+        "{e}"
+    );
 }
 
 #[test]

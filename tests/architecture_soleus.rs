@@ -1,8 +1,11 @@
 //! Issue 3 point 6: the bundled soleus sits inside the published ranges and is
 //! reproducible from the project's own code.
+#![allow(clippy::needless_range_loop)]
 
 use myolattice::architecture::soleus::{self, REGIONS, TARGET_VOLUME};
-use myolattice::architecture::{fit_fibre_set, measure_fibres, sobol_seeds, FibreSet, FibreSummary, LengthUnit};
+use myolattice::architecture::{
+    fit_fibre_set, measure_fibres, sobol_seeds, FibreSet, FibreSummary, LengthUnit,
+};
 use myolattice::model::{Face, MuscleModel};
 
 fn root() -> std::path::PathBuf {
@@ -10,7 +13,11 @@ fn root() -> std::path::PathBuf {
 }
 
 fn model_file(r: usize) -> std::path::PathBuf {
-    root().join("models").join(if r == 0 { "soleus.yaml".to_string() } else { format!("soleus_{}.yaml", REGIONS[r]) })
+    root().join("models").join(if r == 0 {
+        "soleus.yaml".to_string()
+    } else {
+        format!("soleus_{}.yaml", REGIONS[r])
+    })
 }
 
 #[test]
@@ -43,7 +50,11 @@ fn bundled_soleus_is_within_published_ranges() {
             assert!((20.0..=40.0).contains(&p), "{} pennation {p}", REGIONS[r]);
         }
         if r == 0 {
-            assert!((v / TARGET_VOLUME - 0.80).abs() < 0.02, "posterior fraction {}", v / TARGET_VOLUME);
+            assert!(
+                (v / TARGET_VOLUME - 0.80).abs() < 0.02,
+                "posterior fraction {}",
+                v / TARGET_VOLUME
+            );
             assert!(s.pennation_start_deg.min > 20.0 && s.pennation_start_deg.max < 40.0);
             assert!(s.pennation_end_deg.min > 20.0 && s.pennation_end_deg.max < 40.0);
             assert_eq!(m.solid, bundled.solid);
@@ -61,7 +72,9 @@ fn data_and_models_are_reproducible() {
     let shape = soleus::calibrated_shape();
     let sets = soleus::digitise(&shape, &Default::default(), &[0, 1, 2]);
     for (r, set) in sets.iter().enumerate() {
-        let path = root().join("data").join(format!("soleus_{}_fibres.csv", REGIONS[r]));
+        let path = root()
+            .join("data")
+            .join(format!("soleus_{}_fibres.csv", REGIONS[r]));
         let read = FibreSet::read_csv(&path, LengthUnit::Metre).unwrap();
         assert_eq!(read.len(), 1);
         let read = &read[0];
@@ -70,13 +83,21 @@ fn data_and_models_are_reproducible() {
         for (la, lb) in read.layers.iter().zip(&set.layers) {
             for (fa, fb) in la.fibres.iter().zip(&lb.fibres) {
                 for (a, b) in fa.points.iter().zip(&fb.points) {
-                    assert!((a - b).norm() < 1e-8, "{}: data drifted from the generator", path.display());
+                    assert!(
+                        (a - b).norm() < 1e-8,
+                        "{}: data drifted from the generator",
+                        path.display()
+                    );
                 }
             }
         }
     }
     // refit the posterior data: same control points as the bundled model
-    let set = &FibreSet::read_csv(root().join("data/soleus_posterior_fibres.csv"), LengthUnit::Metre).unwrap()[0];
+    let set = &FibreSet::read_csv(
+        root().join("data/soleus_posterior_fibres.csv"),
+        LengthUnit::Metre,
+    )
+    .unwrap()[0];
     let fit = fit_fibre_set(set, [6, 6, 10], [3, 3, 3]).unwrap();
     let bundled = MuscleModel::bundled_soleus();
     let worst = fit
@@ -86,6 +107,9 @@ fn data_and_models_are_reproducible() {
         .zip(bundled.solid.points())
         .map(|(a, b)| (a - b).norm())
         .fold(0.0, f64::max);
-    assert!(worst < 1e-6, "bundled model differs from a refit by {worst} m");
+    assert!(
+        worst < 1e-6,
+        "bundled model differs from a refit by {worst} m"
+    );
     assert!(fit.residual.rms < 2e-4);
 }

@@ -170,10 +170,10 @@ fn recorded_states_decode_exactly() {
     let summary = record(&dir, &st);
     assert_eq!(summary.message_count, 250 * 5);
     for t in [
-        "/lattice",
+        "/control_lattice",
         "/fibre_states",
         "/muscle_state",
-        "/tendon_wrench",
+        "/tendon_force",
         "/activation",
     ] {
         assert_eq!(summary.topic_counts[t], 250, "{t}");
@@ -183,19 +183,19 @@ fn recorded_states_decode_exactly() {
     let topics = r.topics().unwrap();
     assert_eq!(topics.len(), 6, "{topics:?}");
     assert_eq!(
-        r.topic_type("/lattice").unwrap(),
+        r.topic_type("/control_lattice").unwrap(),
         "myolattice/msg/ControlLattice"
     );
     let ms: Vec<(u64, MuscleState)> = r.decode("/muscle_state").unwrap();
     let fs: Vec<(u64, FibreStates)> = r.decode("/fibre_states").unwrap();
-    let lat: Vec<(u64, ControlLattice)> = r.decode("/lattice").unwrap();
-    let wr: Vec<(u64, WrenchStamped)> = r.decode("/tendon_wrench").unwrap();
+    let lat: Vec<(u64, ControlLattice)> = r.decode("/control_lattice").unwrap();
+    let wr: Vec<(u64, WrenchStamped)> = r.decode("/tendon_force").unwrap();
     let ac: Vec<(u64, ActivationCommand)> = r.decode("/activation").unwrap();
     for (i, (s, e)) in st.iter().enumerate() {
         let ns = (s.time * 1e9).round() as u64;
         assert_eq!(ms[i].0, ns);
         assert_eq!(ms[i].1.header.stamp.as_nanos() as u64, ns);
-        assert_eq!(ms[i].1.header.frame_id, "world");
+        assert_eq!(ms[i].1.header.frame_id, "muscle");
         assert_eq!(ms[i].1.step, s.step);
         assert_eq!(ms[i].1.volume, s.volume);
         assert_eq!(ms[i].1.tendon_force, s.force.norm());
@@ -403,6 +403,117 @@ fn rosbags_written_bag_replays() {
     assert_eq!(rp.advance(0.031), &[0.25, 0.5]);
     let raw: Vec<(u64, ActivationCommand)> = r.decode("/activation").unwrap();
     assert_eq!(raw[1].1.header.frame_id, "input");
+    let emg = bag::emg_from_bag(&r, "/emg", None).unwrap();
+    assert_eq!(emg.channels.len(), 1);
+    assert_eq!(emg.channels[0].len(), 500);
+    assert!(
+        (emg.sample_rate - 1000.0).abs() < 1e-6,
+        "{}",
+        emg.sample_rate
+    );
+    for (n, v) in emg.channels[0].iter().enumerate() {
+        assert!((v - (0.05 * n as f64).sin()).abs() < 1e-15);
+    }
     let arr = ActivationTrack::from_bag(&r, "/activation_array", TimeBase::Absolute).unwrap();
     assert_eq!(arr.commands[2].values, vec![0.25, 0.5]);
+}
+
+#[test]
+fn rihs01_hashes_equal_rosbags_values() {
+    use myolattice::bag::type_hash::rihs01;
+    use myolattice::interfaces::{geometry_msgs, myolattice as m, std_msgs};
+    // Computed by rosbags 0.11.9 (`Typestore.hash_rihs01`, Jazzy store + msg/).
+    for (def, hash) in [
+        (
+            &geometry_msgs::WRENCH_STAMPED_DEF,
+            "RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77",
+        ),
+        (
+            &std_msgs::FLOAT64_MULTI_ARRAY_DEF,
+            "RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f",
+        ),
+        (
+            &m::CONTROL_LATTICE_DEF,
+            "RIHS01_769b3dbe5272e914baf6eaf0c1c491789ab326a9221668bcc190cbd3a18e3c86",
+        ),
+        (
+            &m::MUSCLE_STATE_DEF,
+            "RIHS01_40b2ff6932a2f127587e3e1e9e982f7df2ef48a580662791e90380fb51d6b15a",
+        ),
+    ] {
+        assert_eq!(rihs01(def).unwrap(), hash, "{}", def.type_name);
+    }
+    for def in myolattice::interfaces::all_message_defs() {
+        assert!(
+            rihs01(def).unwrap().starts_with("RIHS01_"),
+            "{}",
+            def.type_name
+        );
+    }
+}
+
+/// Runs inside a private mount namespace with a 256 KiB tmpfs (see
+/// `full_disk_gives_a_clear_error`); a no-op otherwise.
+#[test]
+fn enospc_child() {
+    let Some(dir) = std::env::var_os("MYOLATTICE_ENOSPC_DIR") else {
+        return;
+    };
+    let dir = PathBuf::from(dir).join("bag");
+    let st = states(1);
+    let mut rec = SimulationRecorder::create(&dir, RecorderConfig::default(), &groups()).unwrap();
+    let mut err = None;
+    for i in 0..100_000 {
+        if let Err(e) = rec.record(&st[0].0, &st[0].1) {
+            err = Some((i, e));
+            break;
+        }
+    }
+    let (i, e) = err.expect("a 256 KiB disk fills up");
+    let text = e.to_string();
+    println!("ENOSPC after {i} steps: {text}");
+    assert!(
+        text.contains("bag_0.mcap") && text.contains("No space left on device"),
+        "{text}"
+    );
+    // Later writes fail fast with the first error, finishing reports an error too.
+    let again = rec.record(&st[0].0, &st[0].1).unwrap_err().to_string();
+    assert!(again.contains("earlier error"), "{again}");
+    assert!(rec.finish().is_err());
+    println!("CHILD OK");
+}
+
+#[test]
+fn full_disk_gives_a_clear_error() {
+    let exe = std::env::current_exe().unwrap();
+    let mnt = tempfile::tempdir().unwrap();
+    let script = format!(
+        "mount -t tmpfs -o size=256k tmpfs '{m}' && exec '{exe}' --exact enospc_child --nocapture --test-threads 1",
+        m = mnt.path().display(),
+        exe = exe.display()
+    );
+    let out = std::process::Command::new("unshare")
+        .args(["-m", "sh", "-c", &script])
+        .env("MYOLATTICE_ENOSPC_DIR", mnt.path())
+        .output();
+    let Ok(out) = out else {
+        eprintln!("SKIP: unshare not available");
+        return;
+    };
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    if !out.status.success() && !stdout.contains("running 1 test") {
+        eprintln!(
+            "SKIP: cannot mount a private tmpfs here: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        return;
+    }
+    for l in stdout.lines().filter(|l| l.contains("ENOSPC after")) {
+        eprintln!("{l}");
+    }
+    assert!(
+        stdout.contains("CHILD OK"),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

@@ -56,11 +56,17 @@ fn emg_driven_soleus_to_bag_and_vtk_series() {
     )
     .unwrap();
     let mut e = vec![0.0; groups.len()];
+    let map = track.group_map(&groups).unwrap();
+    let mut check = vec![0.0; groups.len()];
+    track.groups_at(&groups, 0.2, &mut check).unwrap();
+    track.fill(&map, 0.2, &mut e);
+    assert_eq!(check, e);
     let mut applied = Vec::new();
+    let mut record_time = std::time::Duration::ZERO;
     let mut states = Vec::new();
     for k in 0..steps {
         let t = k as f64 * dt;
-        track.groups_at(&groups, t, &mut e).unwrap();
+        track.fill(&map, t, &mut e);
         muscle.set_group_excitations(&e).unwrap();
         // A failing step ends the run as `simulate` does; the bag keeps what was recorded.
         let state = match muscle.step() {
@@ -70,12 +76,23 @@ fn emg_driven_soleus_to_bag_and_vtk_series() {
                 break;
             }
         };
+        let t0 = std::time::Instant::now();
         recorder.record(state, &e).unwrap();
+        record_time += t0.elapsed();
         states.push(state.clone());
         applied.push(e.clone());
         series.observe(&muscle).unwrap();
     }
     let summary = recorder.finish().unwrap();
+    let bytes = std::fs::metadata(&summary.mcap_path).unwrap().len();
+    eprintln!(
+        "recorded {} steps ({} messages, {:.1} KB/step) in {:.2} ms: {:.1} µs per step",
+        states.len(),
+        summary.message_count,
+        bytes as f64 / 1e3 / states.len().max(1) as f64,
+        record_time.as_secs_f64() * 1e3,
+        record_time.as_secs_f64() * 1e6 / states.len().max(1) as f64
+    );
     let done = states.len();
     assert_eq!(summary.topic_counts["/muscle_state"], done as u64);
     let pngs = series.pngs().to_vec();

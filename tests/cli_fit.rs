@@ -16,7 +16,10 @@ fn to_mm(csv: &str) -> String {
             out += line;
         } else {
             let c: Vec<&str> = line.split(',').collect();
-            let x: Vec<String> = c[4..].iter().map(|v| format!("{}", v.parse::<f64>().unwrap() * 1e3)).collect();
+            let x: Vec<String> = c[4..]
+                .iter()
+                .map(|v| format!("{}", v.parse::<f64>().unwrap() * 1e3))
+                .collect();
             out += &format!("{},{},{},{},{}", c[0], c[1], c[2], c[3], x.join(","));
         }
         out.push('\n');
@@ -34,14 +37,28 @@ fn fit_then_measure_synthetic_muscle() {
     let model = dir.path().join("muscle.yaml");
     let report = dir.path().join("fit.json");
     let out = bin()
-        .args(["fit", csv.to_str().unwrap(), "--lattice", "6x6x8", "--degree", "3", "--units", "mm", "-o"])
+        .args([
+            "fit",
+            csv.to_str().unwrap(),
+            "--lattice",
+            "6x6x8",
+            "--degree",
+            "3",
+            "--units",
+            "mm",
+            "-o",
+        ])
         .arg(&model)
         .arg("--report")
         .arg(&report)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(stdout.contains("fit error: RMS"), "{stdout}");
     let loaded = MuscleModel::load(&model).unwrap();
     assert_eq!(loaded.aponeuroses, vec![Face::U0, Face::U1]);
@@ -49,7 +66,8 @@ fn fit_then_measure_synthetic_muscle() {
     assert_eq!(loaded.solid.size(), [6, 6, 8]);
     let vol = loaded.solid.volume();
     assert!((vol - m.volume()).abs() < 0.02 * m.volume());
-    let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     let rms = rep["fit_error_rms_m"].as_f64().unwrap();
     assert!(rms > 0.0 && rms < 1e-3, "{rep}");
     assert!(rep["fit_error_max_m"].as_f64().unwrap() >= rms);
@@ -63,14 +81,20 @@ fn fit_then_measure_synthetic_muscle() {
         .arg(&outdir)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let fibres = std::fs::read_to_string(outdir.join("fibres.csv")).unwrap();
     let mut lines = fibres.lines();
     assert_eq!(
         lines.next().unwrap(),
         "region,model,v,w,length_m,pennation_start_deg,pennation_end_deg"
     );
-    let rows: Vec<Vec<String>> = lines.map(|l| l.split(',').map(String::from).collect()).collect();
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
     assert_eq!(rows.len(), 120);
     let seeds = myolattice::architecture::sobol_seeds(120);
     let mut mean_len = 0.0;
@@ -83,14 +107,19 @@ fn fit_then_measure_synthetic_muscle() {
         mean_len += l / 120.0;
     }
     let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(outdir.join("summary.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(outdir.join("summary.json")).unwrap())
+            .unwrap();
     let st = &summary["regions"]["synthetic"]["fibre_length_m"];
     assert!((st["mean"].as_f64().unwrap() - mean_len).abs() < 1e-9);
     for k in ["mean", "sd", "min", "max"] {
         assert!(summary["regions"]["synthetic"]["pennation_start_deg"][k].is_number());
         assert!(summary["regions"]["synthetic"]["pennation_end_deg"][k].is_number());
     }
-    for png in ["pennation_histogram.png", "length_vs_pennation.png", "fibres_3d.png"] {
+    for png in [
+        "pennation_histogram.png",
+        "length_vs_pennation.png",
+        "fibres_3d.png",
+    ] {
         let bytes = std::fs::read(outdir.join(png)).unwrap();
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{png}");
         assert!(bytes.len() > 10_000, "{png} suspiciously small");
@@ -101,13 +130,28 @@ fn fit_then_measure_synthetic_muscle() {
 fn fit_errors_name_row_and_options() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("bad.csv");
-    std::fs::write(&csv, "layer,fibre,point,x,y,z\n0,0,0,0,0,0\n0,0,1,1,0,0\n0,0,1,2,0,0\n").unwrap();
-    let out = bin().arg("fit").arg(&csv).arg("-o").arg(dir.path().join("m.yaml")).output().unwrap();
+    std::fs::write(
+        &csv,
+        "layer,fibre,point,x,y,z\n0,0,0,0,0,0\n0,0,1,1,0,0\n0,0,1,2,0,0\n",
+    )
+    .unwrap();
+    let out = bin()
+        .arg("fit")
+        .arg(&csv)
+        .arg("-o")
+        .arg(dir.path().join("m.yaml"))
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("row 4") && err.contains("duplicate"), "{err}");
 
-    let out = bin().arg("fit").arg(&csv).args(["--lattice", "6x6", "-o", "x.yaml"]).output().unwrap();
+    let out = bin()
+        .arg("fit")
+        .arg(&csv)
+        .args(["--lattice", "6x6", "-o", "x.yaml"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("NUxNVxNW"));
 
@@ -117,19 +161,41 @@ fn fit_errors_name_row_and_options() {
     let mut b = a.clone();
     a.region = "one".into();
     b.region = "two".into();
-    std::fs::write(&csv, myolattice::architecture::FibreSet::to_csv_string(&[a, b], &["two regions"])).unwrap();
+    std::fs::write(
+        &csv,
+        myolattice::architecture::FibreSet::to_csv_string(&[a, b], &["two regions"]),
+    )
+    .unwrap();
     let model = dir.path().join("two.json");
-    let out = bin().arg("fit").arg(&csv).arg("-o").arg(&model).output().unwrap();
+    let out = bin()
+        .arg("fit")
+        .arg(&csv)
+        .arg("-o")
+        .arg(&model)
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--region"));
     let out = bin()
         .arg("fit")
         .arg(&csv)
-        .args(["--region", "two", "--lattice", "5x5x5", "--aponeuroses", "U1", "-o"])
+        .args([
+            "--region",
+            "two",
+            "--lattice",
+            "5x5x5",
+            "--aponeuroses",
+            "U1",
+            "-o",
+        ])
         .arg(&model)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let loaded = MuscleModel::load(&model).unwrap();
     assert_eq!(loaded.region, "two");
     assert_eq!(loaded.aponeuroses, vec![Face::U1]);
@@ -138,10 +204,19 @@ fn fit_errors_name_row_and_options() {
 #[test]
 fn measure_bundled_soleus_by_default() {
     let dir = tempfile::tempdir().unwrap();
-    let out = bin().args(["measure", "--fibres", "64", "--no-plots", "-o"]).arg(dir.path()).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .args(["measure", "--fibres", "64", "--no-plots", "-o"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
     let p = &summary["regions"]["posterior"];
     let len = p["fibre_length_m"]["mean"].as_f64().unwrap();
     assert!((0.030..=0.045).contains(&len), "{len}");

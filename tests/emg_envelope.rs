@@ -8,6 +8,49 @@ use std::io::Write;
 use myolattice::emg::filter::{Kind, Sos};
 use myolattice::emg::{process_offline, EmgConfig, EmgProcessor, EmgRecording, Mvc};
 
+/// Counts allocations per thread, to check that processing a sample allocates nothing.
+struct Counting;
+thread_local! {
+    static ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+unsafe impl std::alloc::GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: std::alloc::Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(p, l) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn streaming_processing_does_not_allocate() {
+    let cfg = EmgConfig {
+        mvc: Mvc::Given(0.5),
+        bandlimit_hz: Some(450.0),
+        ..EmgConfig::new(2000.0)
+    };
+    let mut p = EmgProcessor::new(&cfg).unwrap();
+    let x = carrier(20_000, 2000.0, 7);
+    let mut acc = 0.0;
+    let start = std::time::Instant::now();
+    let before = ALLOCS.with(|c| c.get());
+    for &v in &x {
+        acc += p.process(v);
+    }
+    let after = ALLOCS.with(|c| c.get());
+    let ns = start.elapsed().as_nanos() as f64 / x.len() as f64;
+    eprintln!("EmgProcessor::process: {ns:.1} ns/sample (12 biquad sections), acc {acc:.3}");
+    assert_eq!(after, before, "allocations while processing");
+    assert!(acc.is_finite());
+    // The counter works: building a processor allocates.
+    let b = ALLOCS.with(|c| c.get());
+    let _q = EmgProcessor::new(&cfg).unwrap();
+    assert!(ALLOCS.with(|c| c.get()) > b);
+}
+
 /// Deterministic xorshift noise in [-1, 1).
 struct Rng(u64);
 impl Rng {

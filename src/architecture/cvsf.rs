@@ -31,7 +31,8 @@
 //! C²) in ũ: at least C¹ overall, as the fit requires. Parameters outside
 //! `[0,1]` are clamped.
 //!
-//! **Orientation.** If `det ∂x/∂(ũ,ṽ,w̃) < 0` at the centre, the layer order is
+//! **Orientation.** If the mean of `det ∂x/∂(ũ,ṽ,w̃)` over a 7×7×7 grid is
+//! negative (a left-handed parametrisation), the layer order is
 //! reversed (`w̃ → 1 − w̃`) so that the parametrisation, and hence every solid
 //! fitted to it, is right-handed (positive Jacobian determinant).
 
@@ -76,7 +77,7 @@ impl FibreCurve {
         t.push(0.0);
         for w in points.windows(2) {
             let d = (w[1] - w[0]).norm();
-            if !(d > 0.0) {
+            if d.is_nan() || d <= 0.0 {
                 return None;
             }
             t.push(t[t.len() - 1] + d);
@@ -155,7 +156,7 @@ impl FibreCurve {
             }
             let dg = speed(x);
             let mut next = x - g / dg;
-            if !(next > lo && next < hi) || !next.is_finite() {
+            if !(next > lo && next < hi && next.is_finite()) {
                 next = 0.5 * (lo + hi);
             }
             if (next - x).abs() <= 1e-16 * (1.0 + x.abs()) {
@@ -265,7 +266,7 @@ impl Cvsf {
                     })
                     .sum::<f64>()
                     / AVG_SAMPLES as f64;
-                if !(mean > 1e-12) {
+                if mean.is_nan() || mean <= 1e-12 {
                     return Err(CvsfError::Degenerate {
                         region: set.region.clone(),
                         what: format!(
@@ -303,7 +304,7 @@ impl Cvsf {
         let mut w = vec![0.0; n_layers];
         for k in 1..n_layers {
             let mean = sums[k] / (AVG_SAMPLES * AVG_SAMPLES) as f64;
-            if !(mean > 1e-12) {
+            if mean.is_nan() || mean <= 1e-12 {
                 return Err(CvsfError::Degenerate {
                     region: set.region.clone(),
                     what: format!("layers {} and {}", layers[k - 1].id, layers[k].id),
@@ -320,7 +321,19 @@ impl Cvsf {
             w,
             layer_index: (0..n_layers).collect(),
         };
-        if cvsf.point_jacobian(0.5, 0.5, 0.5).1.determinant() < 0.0 {
+        // Orientation from the sum of det J over a 7×7×7 grid (a signed volume
+        // estimate): robust against local wiggles of noisy fibres.
+        let grid: Vec<f64> = (0..7).map(|i| (i as f64 + 0.5) / 7.0).collect();
+        let mut signed = 0.0;
+        for &u in &grid {
+            let slice = cvsf.slice(u);
+            for &v in &grid {
+                for &w in &grid {
+                    signed += slice.eval(v, w).1.determinant();
+                }
+            }
+        }
+        if signed < 0.0 {
             cvsf.layers.reverse();
             cvsf.layer_index.reverse();
             cvsf.w = cvsf.w.iter().rev().map(|x| 1.0 - x).collect();

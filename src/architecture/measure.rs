@@ -105,7 +105,7 @@ pub fn pennation<V: ParametricVolume + ?Sized>(
 pub fn angle_to_plane(t: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> Option<f64> {
     let n = a.cross(b);
     let (tn, nn) = (t.norm(), n.norm());
-    if !(tn > 0.0 && nn > 0.0) || !(tn.is_finite() && nn.is_finite()) {
+    if !(tn > 0.0 && nn > 0.0 && tn.is_finite() && nn.is_finite()) {
         return None;
     }
     let s = (t.dot(&n) / (tn * nn)).abs().min(1.0);

@@ -175,7 +175,11 @@ impl Default for SoleusDigitisation {
 }
 
 /// Digitized fibre sets of the soleus regions (`regions` indexes [`REGIONS`]).
-pub fn digitise(shape: &SoleusShape, opts: &SoleusDigitisation, regions: &[usize]) -> Vec<FibreSet> {
+pub fn digitise(
+    shape: &SoleusShape,
+    opts: &SoleusDigitisation,
+    regions: &[usize],
+) -> Vec<FibreSet> {
     let mut rng = SplitMix64::new(opts.seed);
     let mut out = Vec::new();
     for &r in regions {

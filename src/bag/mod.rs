@@ -12,11 +12,13 @@
 //!   (`myolattice/msg/ActivationCommand` or `std_msgs/msg/Float64MultiArray`),
 //!   replayed with zero-order hold and the node's command semantics.
 //! * [`emg_from_bag`]: raw EMG samples from a `Float64MultiArray` topic.
+//! * [`type_hash::rihs01`]: RIHS01 type hashes (REP 2011) for the metadata.
 
 pub mod qos;
 pub mod reader;
 pub mod recorder;
 pub mod replay;
+pub mod type_hash;
 pub mod writer;
 
 use std::path::{Path, PathBuf};

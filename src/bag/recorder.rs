@@ -8,19 +8,19 @@ use crate::interfaces::geometry_msgs::WrenchStamped;
 use crate::interfaces::myolattice::{
     ActivationCommand, ControlLattice, FibreStates, ModelInfo, MuscleState,
 };
-use crate::interfaces::RosMessage;
+use crate::interfaces::{MsgDef, RosMessage};
 use crate::mechanics::MuscleState as SimState;
 
 /// Topic names, as the node resolves them.
 pub mod topics {
     /// Relative name of the control lattice topic (`myolattice/msg/ControlLattice`).
-    pub const LATTICE: &str = "lattice";
+    pub const CONTROL_LATTICE: &str = "control_lattice";
     /// Relative name of the per-fibre topic (`myolattice/msg/FibreStates`).
     pub const FIBRE_STATES: &str = "fibre_states";
     /// Relative name of the whole-muscle topic (`myolattice/msg/MuscleState`).
     pub const MUSCLE_STATE: &str = "muscle_state";
     /// Relative name of the insertion wrench topic (`geometry_msgs/msg/WrenchStamped`).
-    pub const TENDON_WRENCH: &str = "tendon_wrench";
+    pub const TENDON_FORCE: &str = "tendon_force";
     /// Relative name of the excitation input topic (`myolattice/msg/ActivationCommand`).
     pub const ACTIVATION: &str = "activation";
     /// Relative name of the latched model metadata topic (`myolattice/msg/ModelInfo`).
@@ -54,7 +54,7 @@ pub struct RecorderConfig {
     pub namespace: String,
     /// Node name (default `myolattice`).
     pub node_name: String,
-    /// `header.frame_id` of every message (default `world`, the node's default).
+    /// `header.frame_id` of every message (default `muscle`, the node's default).
     pub frame_id: String,
     /// Record every n-th step (default 1: every step).
     pub every: u64,
@@ -62,18 +62,18 @@ pub struct RecorderConfig {
     /// stamps are simulation time, as the node's).
     pub time_offset_ns: u64,
     /// Topic of the control lattice (relative or absolute; empty = off).
-    pub lattice: String,
+    pub control_lattice: String,
     /// Topic of the fibre states (empty = off).
     pub fibre_states: String,
     /// Topic of the whole-muscle state (empty = off).
     pub muscle_state: String,
-    /// Topic of the insertion wrench (empty = off).
-    pub tendon_wrench: String,
+    /// Topic of the insertion wrench, `geometry_msgs/msg/WrenchStamped` (empty = off).
+    pub tendon_force: String,
     /// Topic of the excitation input actually applied, one value per group (empty = off).
     pub activation: String,
     /// Topic of the model metadata, written once (empty = off).
     pub model_info: String,
-    /// QoS of the state topics (default reliable keep-last 10).
+    /// QoS of the state topics (default: the node's, sensor data = best effort keep-last 5).
     pub qos: Qos,
 }
 
@@ -82,16 +82,16 @@ impl Default for RecorderConfig {
         Self {
             namespace: "/".into(),
             node_name: "myolattice".into(),
-            frame_id: "world".into(),
+            frame_id: "muscle".into(),
             every: 1,
             time_offset_ns: 0,
-            lattice: topics::LATTICE.into(),
+            control_lattice: topics::CONTROL_LATTICE.into(),
             fibre_states: topics::FIBRE_STATES.into(),
             muscle_state: topics::MUSCLE_STATE.into(),
-            tendon_wrench: topics::TENDON_WRENCH.into(),
+            tendon_force: topics::TENDON_FORCE.into(),
             activation: topics::ACTIVATION.into(),
             model_info: topics::MODEL_INFO.into(),
-            qos: Qos::reliable(10),
+            qos: Qos::sensor_data(),
         }
     }
 }
@@ -158,54 +158,24 @@ impl SimulationRecorder {
     ) -> Result<Self, BagError> {
         let mut bag = BagWriter::create(dir)?;
         let q = config.qos;
-        let mut add = |name: &str,
-                       type_name: &str,
-                       schema: String,
-                       qos: Qos|
-         -> Result<Option<TopicId>, BagError> {
+        let mut add = |name: &str, def: &MsgDef, qos: Qos| -> Result<Option<TopicId>, BagError> {
             if name.is_empty() {
                 return Ok(None);
             }
-            bag.add_topic(&config.resolve(name), type_name, &schema, &qos, "")
+            bag.add_topic_def(&config.resolve(name), def, &qos)
                 .map(Some)
         };
         let ids = [
-            add(
-                &config.lattice,
-                ControlLattice::TYPE_NAME,
-                ControlLattice::schema_text(),
-                q,
-            )?,
-            add(
-                &config.fibre_states,
-                FibreStates::TYPE_NAME,
-                FibreStates::schema_text(),
-                q,
-            )?,
-            add(
-                &config.muscle_state,
-                MuscleState::TYPE_NAME,
-                MuscleState::schema_text(),
-                q,
-            )?,
-            add(
-                &config.tendon_wrench,
-                WrenchStamped::TYPE_NAME,
-                WrenchStamped::schema_text(),
-                q,
-            )?,
+            add(&config.control_lattice, ControlLattice::DEF, q)?,
+            add(&config.fibre_states, FibreStates::DEF, q)?,
+            add(&config.muscle_state, MuscleState::DEF, q)?,
+            add(&config.tendon_force, WrenchStamped::DEF, q)?,
             add(
                 &config.activation,
-                ActivationCommand::TYPE_NAME,
-                ActivationCommand::schema_text(),
+                ActivationCommand::DEF,
                 Qos::reliable(10),
             )?,
-            add(
-                &config.model_info,
-                ModelInfo::TYPE_NAME,
-                ModelInfo::schema_text(),
-                Qos::transient_local(1),
-            )?,
+            add(&config.model_info, ModelInfo::DEF, Qos::transient_local(1))?,
         ];
         if config.every == 0 {
             return Err(BagError::BadValue {

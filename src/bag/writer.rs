@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use super::qos::Qos;
 use super::BagError;
-use crate::interfaces::{cdr_payload_header, RosMessage};
+use crate::interfaces::{cdr_payload_header, MsgDef, RosMessage};
 
 /// Handle of a topic added with [`BagWriter::add_topic`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -237,13 +237,25 @@ impl BagWriter {
         Ok(TopicId(self.topics.len() - 1))
     }
 
-    /// [`BagWriter::add_topic`] with the type name and schema of `M`.
+    /// [`BagWriter::add_topic`] with the type name, schema and RIHS01 hash of `M`.
     pub fn add_topic_for<M: RosMessage>(
         &mut self,
         name: &str,
         qos: &Qos,
     ) -> Result<TopicId, BagError> {
-        self.add_topic(name, M::TYPE_NAME, &M::schema_text(), qos, "")
+        self.add_topic_def(name, M::DEF, qos)
+    }
+
+    /// [`BagWriter::add_topic`] for a message definition (schema and RIHS01
+    /// hash computed from it).
+    pub fn add_topic_def(
+        &mut self,
+        name: &str,
+        def: &MsgDef,
+        qos: &Qos,
+    ) -> Result<TopicId, BagError> {
+        let hash = super::type_hash::rihs01(def).unwrap_or_default();
+        self.add_topic(name, def.type_name, &def.schema_text(), qos, &hash)
     }
 
     /// Serialize `msg` as CDR (little endian, with the encapsulation header)

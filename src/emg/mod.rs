@@ -568,6 +568,15 @@ impl ExcitationTrack {
         Ok(())
     }
 
+    /// Fill `out` for time `t` with a map from [`ExcitationTrack::group_map`]
+    /// (computed once; this call does not allocate).
+    #[inline]
+    pub fn fill(&self, map: &[usize], t: f64, out: &mut [f64]) {
+        for (o, &c) in out.iter_mut().zip(map) {
+            *o = self.at(c, t);
+        }
+    }
+
     /// Channel index feeding each group (see [`ExcitationTrack::groups_at`]).
     pub fn group_map(&self, group_names: &[String]) -> Result<Vec<usize>, EmgError> {
         if self.names.len() == 1 {

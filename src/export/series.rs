@@ -366,12 +366,24 @@ pub fn render_fibres_png(
     colour_by: ColourBy,
     view: View,
 ) -> Result<(), ExportError> {
-    let values: Vec<f64> = states.iter().map(|f| colour_by.value(f)).collect();
+    let mut values: Vec<f64> = states.iter().map(|f| colour_by.value(f)).collect();
+    let mut lines = fibres.to_vec();
+    // Activation and excitation use the fixed range [0, 1], so frames compare:
+    // two zero-length lines at an existing fibre point carry the range ends
+    // without changing the view.
+    if matches!(colour_by, ColourBy::Activation | ColourBy::Excitation) {
+        if let Some(p) = fibres.iter().flatten().next() {
+            for v in [0.0, 1.0] {
+                lines.insert(0, vec![*p, *p]);
+                values.insert(0, v);
+            }
+        }
+    }
     let title = format!("fibres at t = {:.3} s, {}", time, colour_by.label());
     plot::render_polylines(
         path,
         &title,
-        fibres,
+        &lines,
         &values,
         colour_by.label(),
         view,

@@ -11,8 +11,9 @@
 //!
 //! Note on `b`: with OpenSim's `b = 0.1`, `f` stays within ±0.05, so the rate is
 //! an almost equal blend of the activation and deactivation terms; the asymmetry
-//! between rise and fall comes mostly from `z(a)`. With a steep switch (`b = 10`,
-//! as in the paper's text) rise follows `τa` and fall `τd`.
+//! between rise and fall comes mostly from `z(a)` (measured at the defaults: 0.01 → 0.9
+//! in 62 ms, 1 → 0.1 in 58 ms). With a steep switch (large `b`, e.g. 10 or more)
+//! rise follows `τa` and fall `τd`.
 //!
 //! # Stepping
 //! [`ActivationDynamics::step`] integrates the ODE over `dt` with classical RK4
@@ -23,10 +24,9 @@
 //! a fine (1 µs) RK4 reference, worst case over a grid of `a, e ∈ [0.01, 1]`:
 //! 2.8e-6 with `b = 0.1` (3.1e-5 with `b = 10`); with `max_substep = 0.5 ms`
 //! 1.6e-7 (1.7e-6). Cost ≈ 0.13 µs per 1 ms step on this machine (0.26 µs with
-//! two sub-steps). Each sub-step's result is
-//! clamped between its start value and `e`: the scheme never overshoots, so it is
-//! stable for any `dt` (for very long steps, once `|e − a|` has provably decayed
-//! below 1e-17 the result is `e`). The result is always in `[min_activation, 1]`.
+//! two sub-steps). Each sub-step's result is clamped between its start value
+//! and `e`: the scheme never overshoots, so it is stable for any `dt` (for very
+//! long steps, once `|e − a|` has provably decayed below 1e-17 the result is `e`). The result is always in `[min_activation, 1]`.
 //!
 //! # Bad input
 //! - Excitation is clamped to `[min_activation, 1]` before use, so the ODE's own

@@ -33,7 +33,7 @@ pub struct TissueConfig {
 
 impl Default for TissueConfig {
     fn default() -> Self {
-        Self { youngs_modulus: 300e3, damping_time: 5e-3 }
+        Self { youngs_modulus: 1e6, damping_time: 5e-3 }
     }
 }
 
@@ -95,6 +95,9 @@ pub struct InsertionConfig {
     pub tendon_edge: Face,
     /// Tendon stiffness (N/m), tendon mode only.
     pub tendon_stiffness: f64,
+    /// Further faces held fixed with the origin face (the bundled soleus: its proximal end W0,
+    /// where both aponeuroses converge on the bone). Empty = only the origin face.
+    pub fixed_faces: Vec<Face>,
     /// Muscle–tendon length change trajectory as `[time s, change m]` rows, linearly interpolated
     /// (prescribed and tendon modes); empty = hold the rest length.
     pub trajectory: Vec<[f64; 2]>,
@@ -102,7 +105,13 @@ pub struct InsertionConfig {
 
 impl Default for InsertionConfig {
     fn default() -> Self {
-        Self { mode: InsertionMode::Isometric, tendon_edge: Face::W1, tendon_stiffness: 2e5, trajectory: Vec::new() }
+        Self {
+            mode: InsertionMode::Isometric,
+            tendon_edge: Face::W1,
+            tendon_stiffness: 2e5,
+            fixed_faces: Vec::new(),
+            trajectory: Vec::new(),
+        }
     }
 }
 
@@ -240,6 +249,15 @@ impl MechanicsConfig {
         positive("aponeurosis.thickness", self.aponeurosis.thickness)?;
         non_negative("aponeurosis.damping_time", self.aponeurosis.damping_time)?;
         positive("insertion.tendon_stiffness", self.insertion.tendon_stiffness)?;
+        for (i, f) in self.insertion.fixed_faces.iter().enumerate() {
+            if f.axis() == 0 || *f == self.insertion.tendon_edge {
+                return Err(ConfigError {
+                    field: format!("insertion.fixed_faces[{i}]"),
+                    value: format!("{f:?}"),
+                    requirement: "must be a V or W face other than the tendon edge".into(),
+                });
+            }
+        }
         for (i, row) in self.insertion.trajectory.iter().enumerate() {
             if !row.iter().all(|v| v.is_finite()) || (i > 0 && row[0] <= self.insertion.trajectory[i - 1][0]) {
                 return Err(ConfigError {
@@ -279,5 +297,35 @@ impl MechanicsConfig {
                 a[1] + (b[1] - a[1]) * (t - a[0]) / (b[0] - a[0])
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn documented_file_equals_defaults() {
+        let text = include_str!("../../config/mechanics.yaml");
+        let c = MechanicsConfig::from_yaml_str(text, "config/mechanics.yaml").unwrap();
+        assert_eq!(c, MechanicsConfig::default());
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let e = MechanicsConfig::from_yaml_str("aponeurosis:\n  thickness: -1\n", "x").unwrap_err();
+        assert_eq!(e.field, "aponeurosis.thickness");
+        let e = MechanicsConfig::from_yaml_str("insertion:\n  trajectory: [[0, 0], [0, 1]]\n", "x").unwrap_err();
+        assert_eq!(e.field, "insertion.trajectory[1]");
+        let e = MechanicsConfig::from_yaml_str("bogus: 1\n", "x").unwrap_err();
+        assert!(e.requirement.contains("bogus"), "{e}");
+    }
+
+    #[test]
+    fn trajectory_interpolates() {
+        let mut c = MechanicsConfig::default();
+        c.insertion.trajectory = vec![[0.0, 0.0], [1.0, 0.01]];
+        assert!((c.length_change_at(0.5) - 0.005).abs() < 1e-15);
+        assert_eq!(c.length_change_at(2.0), 0.01);
     }
 }

@@ -44,6 +44,9 @@ use thiserror::Error;
 
 type V3 = Vector3<f64>;
 
+/// Factor by which the frozen Jacobian over-bounds each link's and fibre's axial stiffness.
+const STIFFNESS_BOUND: f64 = 3.0;
+
 /// Errors building or driving a [`Muscle`].
 #[derive(Debug, Error)]
 pub enum MechanicsError {
@@ -397,8 +400,11 @@ impl Muscle {
                 for i in 0..nu {
                     let p = idx(i, j, k);
                     let on_edge = i == insertion_layer && [j, k][edge.axis() - 1] == edge_layer;
+                    let on_fixed_face = config.insertion.fixed_faces.iter().any(|f| [i, j, k][f.axis()] == f.layer(size));
                     dof[p] = if i == origin_layer {
                         origin_points.push(p);
+                        Dof::Fixed
+                    } else if on_fixed_face && !on_edge {
                         Dof::Fixed
                     } else if on_edge && config.insertion.mode != InsertionMode::Tendon {
                         driven.push(p);
@@ -588,7 +594,11 @@ impl Muscle {
         }
 
         // implicit couplings: links, plus fibre chains bounding each fibre's stiffness and damping
-        let mut couplings: Vec<Coupling> = links.iter().map(|l| Coupling { a: l.a, b: l.b, kw: l.k, cw: l.c }).collect();
+        // Bounds of 3× the axial stiffness cover the geometric (tension) terms and the
+        // interpolant's non-local fibre gradient; with 1× the scheme is stable but the passive
+        // energy can rise by ~0.4 % in a step (measured), with 3× it decreases monotonically.
+        let (ks, kf) = (STIFFNESS_BOUND, STIFFNESS_BOUND);
+        let mut couplings: Vec<Coupling> = links.iter().map(|l| Coupling { a: l.a, b: l.b, kw: ks * l.k, cw: l.c }).collect();
         const FV_SLOPE_MAX: f64 = 2.62; // max of f_V'(ṽ) = |d1 d2|
         for f in &fibres {
             let p = f.hill.params();
@@ -596,7 +606,7 @@ impl Muscle {
             let k_max = 4.0 * p.max_isometric_force / p.optimal_length;
             let c_max = p.max_isometric_force * (FV_SLOPE_MAX + p.damping) / (p.max_contraction_velocity * p.optimal_length);
             for i in 0..nu - 1 {
-                couplings.push(Coupling { a: f.base + i, b: f.base + i + 1, kw: segs * k_max, cw: segs * c_max });
+                couplings.push(Coupling { a: f.base + i, b: f.base + i + 1, kw: kf * segs * k_max, cw: segs * c_max });
             }
         }
         let tendon_k = if config.insertion.mode == InsertionMode::Tendon { config.insertion.tendon_stiffness / driven.len() as f64 } else { 0.0 };

@@ -41,6 +41,9 @@ pub const HEIGHT: u32 = 700;
 
 static FONT_INIT: Once = Once::new();
 
+/// A projected segment: screen start, screen end, depth, colour.
+type Segment = ((f64, f64), (f64, f64), f64, RGBColor);
+
 fn init_font() {
     FONT_INIT.call_once(|| {
         // The bytes are a valid TrueType font shipped with the crate.
@@ -101,7 +104,9 @@ fn draw_err(path: &Path) -> impl Fn(String) -> PlotError + '_ {
 fn range_of(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
     if lo > hi {
         return None;
     }
@@ -124,8 +129,16 @@ fn xy_chart(
 ) -> Result<(), PlotError> {
     init_font();
     let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
-    let xr = range_of(series.iter().flat_map(|s| s.points.iter().filter(finite).map(|p| p.0)));
-    let yr = range_of(series.iter().flat_map(|s| s.points.iter().filter(finite).map(|p| p.1)));
+    let xr = range_of(
+        series
+            .iter()
+            .flat_map(|s| s.points.iter().filter(finite).map(|p| p.0)),
+    );
+    let yr = range_of(
+        series
+            .iter()
+            .flat_map(|s| s.points.iter().filter(finite).map(|p| p.1)),
+    );
     let (Some((x0, x1)), Some((y0, y1))) = (xr, yr) else {
         return Err(PlotError::NoData {
             path: path.display().to_string(),
@@ -160,7 +173,10 @@ fn xy_chart(
                 .map_err(|x| e(x.to_string()))?
         } else {
             chart
-                .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, colour.mix(0.7).filled())))
+                .draw_series(
+                    pts.into_iter()
+                        .map(|p| Circle::new(p, 3, colour.mix(0.7).filled())),
+                )
                 .map_err(|x| e(x.to_string()))?
         };
         if !s.name.is_empty() {
@@ -230,7 +246,11 @@ pub fn histogram_multi(
     init_font();
     let path = path.as_ref();
     let finite = |v: &&f64| v.is_finite();
-    let Some((lo, hi)) = range_of(samples.iter().flat_map(|s| s.1.iter().filter(finite).copied())) else {
+    let Some((lo, hi)) = range_of(
+        samples
+            .iter()
+            .flat_map(|s| s.1.iter().filter(finite).copied()),
+    ) else {
         return Err(PlotError::NoData {
             path: path.display().to_string(),
             what: "no finite values".into(),
@@ -274,7 +294,10 @@ pub fn histogram_multi(
         let anno = chart
             .draw_series(c.iter().enumerate().map(|(i, &n)| {
                 let x0 = lo + i as f64 * width;
-                Rectangle::new([(x0, 0.0), (x0 + width, n as f64)], colour.mix(alpha).filled())
+                Rectangle::new(
+                    [(x0, 0.0), (x0 + width, n as f64)],
+                    colour.mix(alpha).filled(),
+                )
             }))
             .map_err(|x| e(x.to_string()))?;
         if !samples[si].0.is_empty() {
@@ -316,7 +339,11 @@ pub fn viridis(t: f64) -> RGBColor {
         (170, 220, 50),
         (253, 231, 37),
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let x = t * (STOPS.len() - 1) as f64;
     let i = (x.floor() as usize).min(STOPS.len() - 2);
     let f = x - i as f64;
@@ -386,7 +413,7 @@ pub fn render_polylines(
         return Err(nodata("no finite values"));
     };
     // projected segments (screen x, screen y, depth, colour)
-    let mut segs: Vec<((f64, f64), (f64, f64), f64, RGBColor)> = Vec::new();
+    let mut segs: Vec<Segment> = Vec::new();
     for (line, &val) in lines.iter().zip(values) {
         if !val.is_finite() {
             continue;
@@ -478,7 +505,10 @@ pub fn render_polylines(
     cb.draw_series((0..n).map(|i| {
         let a = v0 + (v1 - v0) * i as f64 / n as f64;
         let b = v0 + (v1 - v0) * (i + 1) as f64 / n as f64;
-        Rectangle::new([(0.0, a), (1.0, b)], viridis((i as f64 + 0.5) / n as f64).filled())
+        Rectangle::new(
+            [(0.0, a), (1.0, b)],
+            viridis((i as f64 + 0.5) / n as f64).filled(),
+        )
     }))
     .map_err(|x| e(x.to_string()))?;
     root.present().map_err(|x| e(x.to_string()))?;

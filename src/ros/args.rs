@@ -150,7 +150,10 @@ impl ParamValue {
     /// Converts a parsed YAML/JSON value into a parameter value.
     pub fn from_json(name: &str, v: &serde_json::Value) -> Result<Self, RosArgsError> {
         use serde_json::Value as J;
-        let bad = |reason: String| RosArgsError::BadParameter { name: name.to_string(), reason };
+        let bad = |reason: String| RosArgsError::BadParameter {
+            name: name.to_string(),
+            reason,
+        };
         Ok(match v {
             J::Bool(b) => Self::Bool(*b),
             J::Number(n) => {
@@ -167,7 +170,9 @@ impl ParamValue {
             J::Object(_) => return Err(bad("a map is not a parameter value".into())),
             J::Array(items) => {
                 if items.is_empty() {
-                    return Err(bad("empty arrays have no type; give at least one element".into()));
+                    return Err(bad(
+                        "empty arrays have no type; give at least one element".into()
+                    ));
                 }
                 if items.iter().all(|x| x.is_boolean()) {
                     Self::BoolArray(items.iter().filter_map(|x| x.as_bool()).collect())
@@ -177,7 +182,10 @@ impl ParamValue {
                     Self::DoubleArray(items.iter().filter_map(|x| x.as_f64()).collect())
                 } else if items.iter().all(|x| x.is_string()) {
                     Self::StringArray(
-                        items.iter().filter_map(|x| x.as_str().map(str::to_string)).collect(),
+                        items
+                            .iter()
+                            .filter_map(|x| x.as_str().map(str::to_string))
+                            .collect(),
                     )
                 } else {
                     return Err(bad("array elements must all have one type".into()));
@@ -264,8 +272,14 @@ impl NodeIdentity {
     }
 }
 
-fn split_rule(rule: &str, kind: &'static str) -> Result<(Option<String>, String, String), RosArgsError> {
-    let malformed = || RosArgsError::MalformedRule { kind, rule: rule.to_string() };
+fn split_rule(
+    rule: &str,
+    kind: &'static str,
+) -> Result<(Option<String>, String, String), RosArgsError> {
+    let malformed = || RosArgsError::MalformedRule {
+        kind,
+        rule: rule.to_string(),
+    };
     let (lhs, rhs) = rule.split_once(":=").ok_or_else(malformed)?;
     // An optional "node:" prefix: a ':' in the left-hand side that is not part of ":=".
     let (node, name) = match lhs.split_once(':') {
@@ -301,7 +315,10 @@ impl RosArgs {
             let value = |i: usize| -> Result<String, RosArgsError> {
                 args.get(i + 1)
                     .cloned()
-                    .ok_or_else(|| RosArgsError::MissingValue { flag: args[i].clone(), index: i })
+                    .ok_or_else(|| RosArgsError::MissingValue {
+                        flag: args[i].clone(),
+                        index: i,
+                    })
             };
             match a.as_str() {
                 "--" => {
@@ -332,14 +349,20 @@ impl RosArgs {
                     out.ignored.push(format!("{a} {}", value(i)?));
                     i += 2;
                 }
-                "--disable-rosout-logs" | "--enable-rosout-logs" | "--disable-stdout-logs"
-                | "--enable-stdout-logs" | "--disable-external-lib-logs"
+                "--disable-rosout-logs"
+                | "--enable-rosout-logs"
+                | "--disable-stdout-logs"
+                | "--enable-stdout-logs"
+                | "--disable-external-lib-logs"
                 | "--enable-external-lib-logs" => {
                     out.ignored.push(a.clone());
                     i += 1;
                 }
                 other => {
-                    return Err(RosArgsError::UnknownArgument { arg: other.to_string(), index: i })
+                    return Err(RosArgsError::UnknownArgument {
+                        arg: other.to_string(),
+                        index: i,
+                    })
                 }
             }
         }
@@ -347,7 +370,9 @@ impl RosArgs {
     }
 
     /// Splits `argv` (without argv\[0\]) into the non-ROS arguments and the parsed ROS ones.
-    pub fn split(args: impl IntoIterator<Item = String>) -> Result<(Vec<String>, Self), RosArgsError> {
+    pub fn split(
+        args: impl IntoIterator<Item = String>,
+    ) -> Result<(Vec<String>, Self), RosArgsError> {
         let mut r = Self::parse(args)?;
         let non = std::mem::take(&mut r.non_ros);
         Ok((non, r))
@@ -358,14 +383,23 @@ impl RosArgs {
     }
 
     /// The node's name and namespace after `__node`/`__ns` remaps (the last matching rule wins).
-    pub fn node_identity(&self, default_name: &str, default_namespace: &str) -> Result<NodeIdentity, RosArgsError> {
+    pub fn node_identity(
+        &self,
+        default_name: &str,
+        default_namespace: &str,
+    ) -> Result<NodeIdentity, RosArgsError> {
         let mut name = default_name.to_string();
         for r in &self.remaps {
-            if (r.from == "__node" || r.from == "__name") && Self::rule_applies(&r.node, default_name) {
+            if (r.from == "__node" || r.from == "__name")
+                && Self::rule_applies(&r.node, default_name)
+            {
                 name = r.to.clone();
             }
         }
-        validate_token(&name).map_err(|reason| RosArgsError::InvalidName { name: name.clone(), reason })?;
+        validate_token(&name).map_err(|reason| RosArgsError::InvalidName {
+            name: name.clone(),
+            reason,
+        })?;
         let mut namespace = default_namespace.to_string();
         for r in &self.remaps {
             if r.from == "__ns" && Self::rule_applies(&r.node, default_name) {
@@ -402,11 +436,18 @@ impl RosArgs {
     }
 
     /// Every parameter override for this node, files and rules in order (later wins).
-    pub fn parameters_for(&self, node: &NodeIdentity) -> Result<BTreeMap<String, ParamValue>, RosArgsError> {
+    pub fn parameters_for(
+        &self,
+        node: &NodeIdentity,
+    ) -> Result<BTreeMap<String, ParamValue>, RosArgsError> {
         let mut out = BTreeMap::new();
         for p in &self.params {
             match p {
-                ParamSource::Rule { node: rule_node, name, value } => {
+                ParamSource::Rule {
+                    node: rule_node,
+                    name,
+                    value,
+                } => {
                     if Self::rule_applies(rule_node, &node.name) {
                         out.insert(name.clone(), value.clone());
                     }
@@ -439,8 +480,13 @@ fn validate_token(t: &str) -> Result<(), String> {
 }
 
 fn validate_absolute(name: &str) -> Result<(), RosArgsError> {
-    let err = |reason: String| RosArgsError::InvalidName { name: name.to_string(), reason };
-    let rest = name.strip_prefix('/').ok_or_else(|| err("not absolute".into()))?;
+    let err = |reason: String| RosArgsError::InvalidName {
+        name: name.to_string(),
+        reason,
+    };
+    let rest = name
+        .strip_prefix('/')
+        .ok_or_else(|| err("not absolute".into()))?;
     if rest.is_empty() {
         return Err(err("empty name".into()));
     }
@@ -472,9 +518,21 @@ pub fn expand_name(name: &str, node: &NodeIdentity) -> Result<String, RosArgsErr
 
 /// Whether a params-file node key (`/**`, `/ns/*`, `node`) matches a fully qualified node name.
 pub fn node_key_matches(key: &str, fqn: &str) -> bool {
-    let key = if key.starts_with('/') { key.to_string() } else { format!("/{key}") };
-    let pat: Vec<&str> = key.trim_start_matches('/').split('/').filter(|s| !s.is_empty()).collect();
-    let toks: Vec<&str> = fqn.trim_start_matches('/').split('/').filter(|s| !s.is_empty()).collect();
+    let key = if key.starts_with('/') {
+        key.to_string()
+    } else {
+        format!("/{key}")
+    };
+    let pat: Vec<&str> = key
+        .trim_start_matches('/')
+        .split('/')
+        .filter(|s| !s.is_empty())
+        .collect();
+    let toks: Vec<&str> = fqn
+        .trim_start_matches('/')
+        .split('/')
+        .filter(|s| !s.is_empty())
+        .collect();
     fn m(p: &[&str], t: &[&str]) -> bool {
         match (p.first(), t.first()) {
             (None, None) => true,
@@ -488,14 +546,23 @@ pub fn node_key_matches(key: &str, fqn: &str) -> bool {
 }
 
 /// Parses params-file text for the node `fqn` (`/ns/name`); `origin` names the file in errors.
-pub fn parse_params_yaml(text: &str, fqn: &str, origin: &Path) -> Result<Vec<(String, ParamValue)>, RosArgsError> {
-    let file_err = |reason: String| RosArgsError::ParamsFile { path: origin.to_path_buf(), reason };
+pub fn parse_params_yaml(
+    text: &str,
+    fqn: &str,
+    origin: &Path,
+) -> Result<Vec<(String, ParamValue)>, RosArgsError> {
+    let file_err = |reason: String| RosArgsError::ParamsFile {
+        path: origin.to_path_buf(),
+        reason,
+    };
     let root: serde_json::Value = if text.trim().is_empty() {
         serde_json::Value::Object(Default::default())
     } else {
         serde_saphyr::from_str(text).map_err(|e| file_err(format!("invalid YAML: {e}")))?
     };
-    let root = root.as_object().ok_or_else(|| file_err("top level must be a map of node names".into()))?;
+    let root = root
+        .as_object()
+        .ok_or_else(|| file_err("top level must be a map of node names".into()))?;
     let mut out = Vec::new();
     // Walk node-name keys (possibly nested namespaces) until `ros__parameters`.
     fn walk(
@@ -526,7 +593,11 @@ pub fn parse_params_yaml(text: &str, fqn: &str, origin: &Path) -> Result<Vec<(St
             let path = if prefix.is_empty() {
                 key.to_string()
             } else {
-                format!("{}/{}", prefix.trim_end_matches('/'), key.trim_start_matches('/'))
+                format!(
+                    "{}/{}",
+                    prefix.trim_end_matches('/'),
+                    key.trim_start_matches('/')
+                )
             };
             match v.as_object() {
                 Some(sub) => walk(sub, &path, fqn, out, origin)?,
@@ -548,13 +619,19 @@ pub fn parse_params_yaml(text: &str, fqn: &str, origin: &Path) -> Result<Vec<(St
         node_key: &str,
     ) -> Result<(), RosArgsError> {
         for (k, v) in map {
-            let name = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            let name = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
             match v {
                 serde_json::Value::Object(sub) => flatten(sub, &name, out, origin, node_key)?,
                 other => {
-                    let value = ParamValue::from_json(&name, other).map_err(|e| RosArgsError::ParamsFile {
-                        path: origin.to_path_buf(),
-                        reason: format!("{node_key}: {e}"),
+                    let value = ParamValue::from_json(&name, other).map_err(|e| {
+                        RosArgsError::ParamsFile {
+                            path: origin.to_path_buf(),
+                            reason: format!("{node_key}: {e}"),
+                        }
                     })?;
                     out.push((name, value));
                 }
@@ -568,8 +645,10 @@ pub fn parse_params_yaml(text: &str, fqn: &str, origin: &Path) -> Result<Vec<(St
 
 /// Reads a params file and returns the parameters that apply to node `fqn`.
 pub fn read_params_file(path: &Path, fqn: &str) -> Result<Vec<(String, ParamValue)>, RosArgsError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| RosArgsError::ParamsFile { path: path.to_path_buf(), reason: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| RosArgsError::ParamsFile {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
     parse_params_yaml(&text, fqn, path)
 }
 
@@ -581,12 +660,26 @@ mod tests {
         RosArgs::parse(v.iter().map(|s| s.to_string())).unwrap()
     }
     fn id(name: &str, ns: &str) -> NodeIdentity {
-        NodeIdentity { name: name.into(), namespace: ns.into() }
+        NodeIdentity {
+            name: name.into(),
+            namespace: ns.into(),
+        }
     }
 
     #[test]
     fn sections_and_non_ros_args() {
-        let r = parse(&["--demo", "--ros-args", "-r", "a:=b", "--", "--model", "x.yaml", "--ros-args", "-p", "x:=1"]);
+        let r = parse(&[
+            "--demo",
+            "--ros-args",
+            "-r",
+            "a:=b",
+            "--",
+            "--model",
+            "x.yaml",
+            "--ros-args",
+            "-p",
+            "x:=1",
+        ]);
         assert_eq!(r.non_ros, vec!["--demo", "--model", "x.yaml"]);
         assert_eq!(r.remaps.len(), 1);
         assert_eq!(r.params.len(), 1);
@@ -594,18 +687,41 @@ mod tests {
 
     #[test]
     fn remaps_ns_node_and_topics() {
-        let r = parse(&["--ros-args", "-r", "__ns:=/leg/left", "-r", "__node:=soleus", "-r", "activation:=/emg/act",
-            "--remap", "other:fibre_states:=nope", "-r", "soleus:muscle_state:=state"]);
+        let r = parse(&[
+            "--ros-args",
+            "-r",
+            "__ns:=/leg/left",
+            "-r",
+            "__node:=soleus",
+            "-r",
+            "activation:=/emg/act",
+            "--remap",
+            "other:fibre_states:=nope",
+            "-r",
+            "soleus:muscle_state:=state",
+        ]);
         let me = r.node_identity("myolattice", "/").unwrap();
         assert_eq!(me, id("soleus", "/leg/left"));
         assert_eq!(me.fully_qualified(), "/leg/left/soleus");
         assert_eq!(r.resolve_topic("activation", &me).unwrap(), "/emg/act");
-        assert_eq!(r.resolve_topic("fibre_states", &me).unwrap(), "/leg/left/fibre_states");
+        assert_eq!(
+            r.resolve_topic("fibre_states", &me).unwrap(),
+            "/leg/left/fibre_states"
+        );
         // Node-prefixed rules use the node name before __node remapping, as rcl does for __ns,
         // and the current node name for topic rules.
-        assert_eq!(r.resolve_topic("muscle_state", &me).unwrap(), "/leg/left/state");
-        assert_eq!(r.resolve_topic("/diagnostics", &me).unwrap(), "/diagnostics");
-        assert_eq!(r.resolve_topic("~/reset", &me).unwrap(), "/leg/left/soleus/reset");
+        assert_eq!(
+            r.resolve_topic("muscle_state", &me).unwrap(),
+            "/leg/left/state"
+        );
+        assert_eq!(
+            r.resolve_topic("/diagnostics", &me).unwrap(),
+            "/diagnostics"
+        );
+        assert_eq!(
+            r.resolve_topic("~/reset", &me).unwrap(),
+            "/leg/left/soleus/reset"
+        );
         // Absolute remap source matches the expanded name.
         let r2 = parse(&["--ros-args", "-r", "/leg/left/muscle_state:=/x"]);
         assert_eq!(r2.resolve_topic("muscle_state", &me).unwrap(), "/x");
@@ -616,7 +732,10 @@ mod tests {
         let r = parse(&["--ros-args", "-r", "__ns:=leg/"]);
         assert_eq!(r.node_identity("n", "/").unwrap().namespace, "/leg");
         let r = parse(&["--ros-args", "-r", "__ns:=/bad ns"]);
-        assert!(matches!(r.node_identity("n", "/"), Err(RosArgsError::InvalidName { .. })));
+        assert!(matches!(
+            r.node_identity("n", "/"),
+            Err(RosArgsError::InvalidName { .. })
+        ));
         let r = parse(&["--ros-args", "-r", "__node:=9lives"]);
         assert!(r.node_identity("n", "/").is_err());
         assert!(expand_name("a//b", &id("n", "/")).is_err());
@@ -626,20 +745,53 @@ mod tests {
     #[test]
     fn bad_arguments() {
         let e = RosArgs::parse(["--ros-args".to_string(), "-r".to_string()]).unwrap_err();
-        assert_eq!(e, RosArgsError::MissingValue { flag: "-r".into(), index: 1 });
+        assert_eq!(
+            e,
+            RosArgsError::MissingValue {
+                flag: "-r".into(),
+                index: 1
+            }
+        );
         let e = RosArgs::parse(["--ros-args", "--bogus"].map(String::from)).unwrap_err();
         assert!(matches!(e, RosArgsError::UnknownArgument { index: 1, .. }));
         let e = RosArgs::parse(["--ros-args", "-p", "novalue"].map(String::from)).unwrap_err();
-        assert!(matches!(e, RosArgsError::MalformedRule { kind: "param", .. }));
+        assert!(matches!(
+            e,
+            RosArgsError::MalformedRule { kind: "param", .. }
+        ));
         let e = RosArgs::parse(["--ros-args", "-p", "x:=[1, a]"].map(String::from)).unwrap_err();
         assert!(matches!(e, RosArgsError::BadParameter { .. }));
     }
 
     #[test]
     fn param_values_are_yaml() {
-        let r = parse(&["--ros-args", "-p", "a:=true", "-p", "b:=3", "-p", "c:=0.5", "-p", "d:=hello", "-p", "e:=[1, 2]",
-            "-p", "f:=[1.5, 2]", "-p", "g:=['x', yz]", "-p", "h:=[true, false]", "-p", "i:='3'", "-p", "j:=", "-p", "k:=1e3",
-            "-p", "other:z:=1"]);
+        let r = parse(&[
+            "--ros-args",
+            "-p",
+            "a:=true",
+            "-p",
+            "b:=3",
+            "-p",
+            "c:=0.5",
+            "-p",
+            "d:=hello",
+            "-p",
+            "e:=[1, 2]",
+            "-p",
+            "f:=[1.5, 2]",
+            "-p",
+            "g:=['x', yz]",
+            "-p",
+            "h:=[true, false]",
+            "-p",
+            "i:='3'",
+            "-p",
+            "j:=",
+            "-p",
+            "k:=1e3",
+            "-p",
+            "other:z:=1",
+        ]);
         let p = r.parameters_for(&id("myolattice", "/")).unwrap();
         assert_eq!(p["a"], ParamValue::Bool(true));
         assert_eq!(p["b"], ParamValue::Integer(3));
@@ -647,7 +799,10 @@ mod tests {
         assert_eq!(p["d"], ParamValue::String("hello".into()));
         assert_eq!(p["e"], ParamValue::IntegerArray(vec![1, 2]));
         assert_eq!(p["f"], ParamValue::DoubleArray(vec![1.5, 2.0]));
-        assert_eq!(p["g"], ParamValue::StringArray(vec!["x".into(), "yz".into()]));
+        assert_eq!(
+            p["g"],
+            ParamValue::StringArray(vec!["x".into(), "yz".into()])
+        );
         assert_eq!(p["h"], ParamValue::BoolArray(vec![true, false]));
         assert_eq!(p["i"], ParamValue::String("3".into()));
         assert_eq!(p["j"], ParamValue::String(String::new()));
@@ -684,7 +839,10 @@ myolattice:
         assert_eq!(m["rates.state"], ParamValue::Double(100.0));
         assert_eq!(m["marker_rate"], ParamValue::Double(5.0));
         assert!(!m.contains_key("input_timeout"));
-        let in_leg: BTreeMap<_, _> = parse_params_yaml(text, "/leg/myolattice", origin).unwrap().into_iter().collect();
+        let in_leg: BTreeMap<_, _> = parse_params_yaml(text, "/leg/myolattice", origin)
+            .unwrap()
+            .into_iter()
+            .collect();
         assert!(!in_leg.contains_key("marker_rate"));
         assert_eq!(in_leg["input_timeout"], ParamValue::Double(0.25));
         assert_eq!(in_leg["star"], ParamValue::Integer(1));
@@ -697,7 +855,8 @@ myolattice:
         assert!(e.to_string().contains("test.yaml"), "{e}");
         let e = parse_params_yaml("[1, 2]", "/node", origin).unwrap_err();
         assert!(matches!(e, RosArgsError::ParamsFile { .. }));
-        let e = parse_params_yaml("node: {ros__parameters: {a: null}}", "/node", origin).unwrap_err();
+        let e =
+            parse_params_yaml("node: {ros__parameters: {a: null}}", "/node", origin).unwrap_err();
         assert!(e.to_string().contains("'a'"), "{e}");
     }
 
@@ -707,12 +866,23 @@ myolattice:
         std::fs::create_dir_all(&dir).unwrap();
         let f = dir.join("p.yaml");
         std::fs::write(&f, "/**:\n  ros__parameters:\n    a: 1\n    b: 2\n").unwrap();
-        let r = parse(&["--ros-args", "-p", "a:=0", "--params-file", f.to_str().unwrap(), "-p", "b:=5"]);
+        let r = parse(&[
+            "--ros-args",
+            "-p",
+            "a:=0",
+            "--params-file",
+            f.to_str().unwrap(),
+            "-p",
+            "b:=5",
+        ]);
         let p = r.parameters_for(&id("n", "/")).unwrap();
         assert_eq!(p["a"], ParamValue::Integer(1));
         assert_eq!(p["b"], ParamValue::Integer(5));
         let r = parse(&["--ros-args", "--params-file", "/nonexistent/p.yaml"]);
-        assert!(matches!(r.parameters_for(&id("n", "/")), Err(RosArgsError::ParamsFile { .. })));
+        assert!(matches!(
+            r.parameters_for(&id("n", "/")),
+            Err(RosArgsError::ParamsFile { .. })
+        ));
         std::fs::remove_dir_all(&dir).ok();
     }
 }

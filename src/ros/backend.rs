@@ -75,7 +75,9 @@ pub fn model_info(b: &dyn MuscleBackend, state_rate: f64, marker_rate: f64) -> M
         knots_v: kv,
         knots_w: kw,
         group_names: b.group_names().to_vec(),
-        fibre_group: (0..s.fibres.len()).map(|i| u32_of(b.fibre_group(i))).collect(),
+        fibre_group: (0..s.fibres.len())
+            .map(|i| u32_of(b.fibre_group(i)))
+            .collect(),
         aponeuroses: info.aponeuroses,
         rest_volume: info.rest_volume,
         rest_muscle_tendon_length: info.rest_muscle_tendon_length,
@@ -158,7 +160,9 @@ impl SyntheticMuscle {
         let rest_volume = model.solid.volume();
         let n_fibres = (size[1] * size[2]).max(1);
         let groups = vec!["anterior".to_string(), "posterior".to_string()];
-        let fibre_group = (0..n_fibres).map(|f| usize::from(f >= n_fibres / 2)).collect();
+        let fibre_group = (0..n_fibres)
+            .map(|f| usize::from(f >= n_fibres / 2))
+            .collect();
         let mut s = Self {
             model,
             source,
@@ -174,14 +178,15 @@ impl SyntheticMuscle {
         s.reset();
         s
     }
-
 }
 
 fn column_length(size: [usize; 3], f: usize, pts: &[Vector3<f64>]) -> f64 {
     let [nu, nv, _] = size;
     let (j, k) = (f % nv.max(1), f / nv.max(1));
     let idx = |i: usize| i + nu * (j + nv * k);
-    (1..nu).map(|i| (pts[idx(i)] - pts[idx(i - 1)]).norm()).sum()
+    (1..nu)
+        .map(|i| (pts[idx(i)] - pts[idx(i - 1)]).norm())
+        .sum()
 }
 
 impl MuscleBackend for SyntheticMuscle {
@@ -196,7 +201,11 @@ impl MuscleBackend for SyntheticMuscle {
     }
     fn set_group_excitations(&mut self, values: &[f64]) -> Result<(), String> {
         if values.len() != self.groups.len() {
-            return Err(format!("{} values for {} groups", values.len(), self.groups.len()));
+            return Err(format!(
+                "{} values for {} groups",
+                values.len(),
+                self.groups.len()
+            ));
         }
         for (e, v) in self.excitation.iter_mut().zip(values) {
             *e = v.clamp(0.0, 1.0);
@@ -218,7 +227,13 @@ impl MuscleBackend for SyntheticMuscle {
         // Shorten up to 10 % along u with activation, keeping the u = 0 face fixed.
         let [nu, _, _] = self.state.lattice_size;
         let c0 = self.rest_points[0];
-        for (idx, (p, r)) in self.state.control_points.iter_mut().zip(&self.rest_points).enumerate() {
+        for (idx, (p, r)) in self
+            .state
+            .control_points
+            .iter_mut()
+            .zip(&self.rest_points)
+            .enumerate()
+        {
             let i = idx % nu.max(1);
             let s = 1.0 - 0.1 * a * (i as f64 / (nu.max(2) - 1) as f64);
             *p = c0 + (r - c0) * s;
@@ -235,7 +250,9 @@ impl MuscleBackend for SyntheticMuscle {
             fs.active_force = f_max * fs.activation / n.max(1) as f64;
             fs.passive_force = 0.0;
         }
-        let axis = (self.rest_points[self.rest_points.len() - 1] - c0).try_normalize(1e-12).unwrap_or(Vector3::z());
+        let axis = (self.rest_points[self.rest_points.len() - 1] - c0)
+            .try_normalize(1e-12)
+            .unwrap_or(Vector3::z());
         self.state.force = -axis * (self.f_max * a);
         self.state.step += 1;
         self.state.time = self.state.step as f64 * dt;
@@ -258,7 +275,9 @@ impl MuscleBackend for SyntheticMuscle {
             control_points: self.rest_points.clone(),
             fibres: vec![FibreState::default(); n_fibres],
             force: Vector3::zeros(),
-            muscle_tendon_length: (self.rest_points[self.rest_points.len() - 1] - self.rest_points[0]).norm(),
+            muscle_tendon_length: (self.rest_points[self.rest_points.len() - 1]
+                - self.rest_points[0])
+                .norm(),
             volume: self.rest_volume,
             rest_volume: self.rest_volume,
             volume_error: 0.0,
@@ -287,11 +306,22 @@ impl MuscleBackend for SyntheticMuscle {
             name: format!("{} (synthetic)", self.model.name),
             format_version: crate::model::FORMAT_VERSION.to_string(),
             source: self.source.clone(),
-            knots: [k[0].knots().to_vec(), k[1].knots().to_vec(), k[2].knots().to_vec()],
-            aponeuroses: self.model.aponeuroses.iter().map(|f| format!("{f:?}")).collect(),
+            knots: [
+                k[0].knots().to_vec(),
+                k[1].knots().to_vec(),
+                k[2].knots().to_vec(),
+            ],
+            aponeuroses: self
+                .model
+                .aponeuroses
+                .iter()
+                .map(|f| format!("{f:?}"))
+                .collect(),
             rest_volume: self.rest_volume,
-            rest_muscle_tendon_length: (self.rest_points[self.rest_points.len() - 1] - self.rest_points[0]).norm(),
-            model_hash: 0x5e_17e7_1c,
+            rest_muscle_tendon_length: (self.rest_points[self.rest_points.len() - 1]
+                - self.rest_points[0])
+                .norm(),
+            model_hash: 0x5e17_e71c,
         }
     }
     fn model(&self) -> Option<&MuscleModel> {
@@ -305,7 +335,8 @@ mod tests {
 
     #[test]
     fn synthetic_force_rises_with_excitation() {
-        let mut m = SyntheticMuscle::from_model(MuscleModel::bundled_soleus(), "bundled".into(), 1e-3);
+        let mut m =
+            SyntheticMuscle::from_model(MuscleModel::bundled_soleus(), "bundled".into(), 1e-3);
         m.step().unwrap();
         assert_eq!(m.state().force.norm(), 0.0);
         m.set_group_excitations(&[1.0, 1.0]).unwrap();
@@ -313,7 +344,11 @@ mod tests {
             m.step().unwrap();
         }
         assert!(m.state().force.norm() > 2000.0);
-        assert!(m.state().fibres.iter().all(|f| f.activation > 0.9 && f.length.is_finite()));
+        assert!(m
+            .state()
+            .fibres
+            .iter()
+            .all(|f| f.activation > 0.9 && f.length.is_finite()));
         let info = model_info(&m, 1000.0, 10.0);
         assert_eq!(info.fibre_group.len(), m.state().fibres.len());
         m.reset();

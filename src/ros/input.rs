@@ -41,7 +41,11 @@ pub struct InputConfig {
 
 impl Default for InputConfig {
     fn default() -> Self {
-        Self { timeout: 0.5, decay_time: 0.05, warn_interval: 1.0 }
+        Self {
+            timeout: 0.5,
+            decay_time: 0.05,
+            warn_interval: 1.0,
+        }
     }
 }
 
@@ -129,7 +133,11 @@ pub struct WarnLimiter {
 
 impl WarnLimiter {
     fn new(interval: f64) -> Self {
-        Self { interval, last: [f64::NEG_INFINITY; 7], suppressed: [0; 7] }
+        Self {
+            interval,
+            last: [f64::NEG_INFINITY; 7],
+            suppressed: [0; 7],
+        }
     }
 
     fn warn(&mut self, now: f64, kind: WarnKind, msg: impl FnOnce() -> String) {
@@ -220,7 +228,11 @@ impl ActivationInput {
     /// Sets every group's command to `e` (clamped) without counting it as input
     /// (reset, built-in demo pattern). Does not refresh the stale timer.
     pub fn set_all(&mut self, e: f64) {
-        let e = if e.is_finite() { e.clamp(0.0, 1.0) } else { 0.0 };
+        let e = if e.is_finite() {
+            e.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         self.target.iter_mut().for_each(|x| *x = e);
         self.output.iter_mut().for_each(|x| *x = e);
     }
@@ -233,7 +245,12 @@ impl ActivationInput {
     }
 
     /// Applies a command given as group names (may be empty) and values, at node time `now` (s).
-    pub fn apply_values(&mut self, now: f64, names: &[String], values: &[f64]) -> Result<(), InputRejection> {
+    pub fn apply_values(
+        &mut self,
+        now: f64,
+        names: &[String],
+        values: &[f64],
+    ) -> Result<(), InputRejection> {
         self.now = now;
         self.counters.received += 1;
         self.in_step += 1;
@@ -272,19 +289,29 @@ impl ActivationInput {
                         WarnKind::Undecodable
                     }
                 };
-                self.limiter.warn(now, kind, || format!("activation command rejected: {e}"));
+                self.limiter
+                    .warn(now, kind, || format!("activation command rejected: {e}"));
             }
         }
         r.map(|_| ())
     }
 
     /// Applies an [`ActivationCommand`].
-    pub fn apply_command(&mut self, now: f64, cmd: &ActivationCommand) -> Result<(), InputRejection> {
+    pub fn apply_command(
+        &mut self,
+        now: f64,
+        cmd: &ActivationCommand,
+    ) -> Result<(), InputRejection> {
         self.apply_values(now, &cmd.group_names, &cmd.excitation)
     }
 
     /// Applies a `std_msgs/Float64MultiArray` payload (values after `data_offset`).
-    pub fn apply_array(&mut self, now: f64, data: &[f64], data_offset: u32) -> Result<(), InputRejection> {
+    pub fn apply_array(
+        &mut self,
+        now: f64,
+        data: &[f64],
+        data_offset: u32,
+    ) -> Result<(), InputRejection> {
         let off = (data_offset as usize).min(data.len());
         self.apply_values(now, &[], &data[off..])
     }
@@ -294,7 +321,9 @@ impl ActivationInput {
         self.now = now;
         self.counters.received += 1;
         self.counters.undecodable += 1;
-        self.limiter.warn(now, WarnKind::Undecodable, || format!("undecodable activation message: {what}"));
+        self.limiter.warn(now, WarnKind::Undecodable, || {
+            format!("undecodable activation message: {what}")
+        });
     }
 
     /// Decodes raw CDR bytes (with or without the 4-byte encapsulation header) and applies them.
@@ -305,13 +334,18 @@ impl ActivationInput {
                 self.now = now;
                 self.counters.received += 1;
                 self.counters.undecodable += 1;
-                self.limiter.warn(now, WarnKind::Undecodable, || format!("{e}"));
+                self.limiter
+                    .warn(now, WarnKind::Undecodable, || format!("{e}"));
                 Err(e)
             }
         }
     }
 
-    fn validate_and_apply(&mut self, names: &[String], values: &[f64]) -> Result<bool, InputRejection> {
+    fn validate_and_apply(
+        &mut self,
+        names: &[String],
+        values: &[f64],
+    ) -> Result<bool, InputRejection> {
         if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(InputRejection::NonFinite { index, value });
         }
@@ -331,11 +365,17 @@ impl ActivationInput {
                     *t = clamp(v);
                 }
             } else {
-                return Err(InputRejection::WrongLength { got: values.len(), expected: n });
+                return Err(InputRejection::WrongLength {
+                    got: values.len(),
+                    expected: n,
+                });
             }
         } else {
             if names.len() != values.len() {
-                return Err(InputRejection::NamesMismatch { names: names.len(), values: values.len() });
+                return Err(InputRejection::NamesMismatch {
+                    names: names.len(),
+                    values: values.len(),
+                });
             }
             // Validate every name before changing anything.
             for name in names {
@@ -370,12 +410,17 @@ impl ActivationInput {
             self.counters.coalesced += self.in_step - 1;
             let extra = self.in_step - 1;
             self.limiter.warn(now, WarnKind::Burst, || {
-                format!("activation burst: {} commands within one step, the last one wins", extra + 1)
+                format!(
+                    "activation burst: {} commands within one step, the last one wins",
+                    extra + 1
+                )
             });
         }
         self.in_step = 0;
         let timed_out = self.config.timeout > 0.0
-            && self.last_accept.is_some_and(|t| now - t > self.config.timeout);
+            && self
+                .last_accept
+                .is_some_and(|t| now - t > self.config.timeout);
         if timed_out && !self.stale {
             self.stale = true;
             self.counters.stale_events += 1;
@@ -385,7 +430,11 @@ impl ActivationInput {
             });
         }
         if self.stale {
-            let f = if self.config.decay_time > 0.0 { (-dt / self.config.decay_time).exp() } else { 0.0 };
+            let f = if self.config.decay_time > 0.0 {
+                (-dt / self.config.decay_time).exp()
+            } else {
+                0.0
+            };
             for x in self.output.iter_mut() {
                 *x *= f;
                 if *x < 1e-12 {
@@ -427,7 +476,10 @@ mod tests {
     use super::*;
 
     fn input() -> ActivationInput {
-        ActivationInput::new(vec!["a".into(), "b".into(), "c".into()], InputConfig::default())
+        ActivationInput::new(
+            vec!["a".into(), "b".into(), "c".into()],
+            InputConfig::default(),
+        )
     }
 
     #[test]
@@ -437,7 +489,8 @@ mod tests {
         assert_eq!(i.tick(0.0, 1e-3), &[0.5, 0.5, 0.5]);
         i.apply_values(0.001, &[], &[0.1, 0.2, 0.3]).unwrap();
         assert_eq!(i.tick(0.001, 1e-3), &[0.1, 0.2, 0.3]);
-        i.apply_values(0.002, &["c".into(), "a".into()], &[0.9, 0.0]).unwrap();
+        i.apply_values(0.002, &["c".into(), "a".into()], &[0.9, 0.0])
+            .unwrap();
         assert_eq!(i.tick(0.002, 1e-3), &[0.0, 0.2, 0.9]);
         assert_eq!(i.counters().accepted, 3);
     }
@@ -446,15 +499,45 @@ mod tests {
     fn rejects_bad_messages_and_keeps_previous() {
         let mut i = input();
         i.apply_values(0.0, &[], &[0.4]).unwrap();
-        assert!(matches!(i.apply_values(0.0, &[], &[0.1, f64::INFINITY, 0.2]),
-            Err(InputRejection::NonFinite { index: 1, .. })));
-        assert!(matches!(i.apply_values(0.0, &[], &[0.1, 0.2]), Err(InputRejection::WrongLength { got: 2, expected: 3 })));
-        assert!(matches!(i.apply_values(0.0, &[], &[]), Err(InputRejection::WrongLength { got: 0, .. })));
-        assert!(matches!(i.apply_values(0.0, &["a".into()], &[0.1, 0.2]), Err(InputRejection::NamesMismatch { .. })));
-        assert!(matches!(i.apply_values(0.0, &["a".into(), "zz".into()], &[0.1, 0.2]), Err(InputRejection::UnknownGroup { .. })));
-        assert_eq!(i.tick(0.0, 1e-3), &[0.4, 0.4, 0.4], "rejected messages change nothing");
+        assert!(matches!(
+            i.apply_values(0.0, &[], &[0.1, f64::INFINITY, 0.2]),
+            Err(InputRejection::NonFinite { index: 1, .. })
+        ));
+        assert!(matches!(
+            i.apply_values(0.0, &[], &[0.1, 0.2]),
+            Err(InputRejection::WrongLength {
+                got: 2,
+                expected: 3
+            })
+        ));
+        assert!(matches!(
+            i.apply_values(0.0, &[], &[]),
+            Err(InputRejection::WrongLength { got: 0, .. })
+        ));
+        assert!(matches!(
+            i.apply_values(0.0, &["a".into()], &[0.1, 0.2]),
+            Err(InputRejection::NamesMismatch { .. })
+        ));
+        assert!(matches!(
+            i.apply_values(0.0, &["a".into(), "zz".into()], &[0.1, 0.2]),
+            Err(InputRejection::UnknownGroup { .. })
+        ));
+        assert_eq!(
+            i.tick(0.0, 1e-3),
+            &[0.4, 0.4, 0.4],
+            "rejected messages change nothing"
+        );
         let c = i.counters();
-        assert_eq!((c.received, c.accepted, c.non_finite, c.wrong_length, c.unknown_group), (6, 1, 1, 3, 1));
+        assert_eq!(
+            (
+                c.received,
+                c.accepted,
+                c.non_finite,
+                c.wrong_length,
+                c.unknown_group
+            ),
+            (6, 1, 1, 3, 1)
+        );
         assert_eq!(c.coalesced, 5, "six commands in one step");
     }
 
@@ -468,7 +551,11 @@ mod tests {
 
     #[test]
     fn stale_input_decays_to_zero_and_recovers() {
-        let cfg = InputConfig { timeout: 0.1, decay_time: 0.02, warn_interval: 1.0 };
+        let cfg = InputConfig {
+            timeout: 0.1,
+            decay_time: 0.02,
+            warn_interval: 1.0,
+        };
         let mut i = ActivationInput::new(vec!["g".into()], cfg);
         i.apply_values(0.0, &[], &[1.0]).unwrap();
         let dt = 1e-3;
@@ -504,13 +591,19 @@ mod tests {
         let mut i = input();
         i.apply_array(0.0, &[9.0, 0.25], 1).unwrap();
         assert_eq!(i.tick(0.0, 1e-3), &[0.25, 0.25, 0.25]);
-        let cmd = ActivationCommand { group_names: vec!["b".into()], excitation: vec![0.75], ..Default::default() };
+        let cmd = ActivationCommand {
+            group_names: vec!["b".into()],
+            excitation: vec![0.75],
+            ..Default::default()
+        };
         let mut bytes = crate::interfaces::cdr_payload_header().to_vec();
         bytes.extend(cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&cmd).unwrap());
         i.apply_cdr(0.001, &bytes).unwrap();
         assert_eq!(i.tick(0.001, 1e-3), &[0.25, 0.75, 0.25]);
         assert!(i.apply_cdr(0.002, &[0, 1, 0, 0, 1, 2]).is_err());
-        assert!(i.apply_cdr(0.002, &[0, 1, 0, 0, 0xff, 0xff, 0xff, 0x7f]).is_err());
+        assert!(i
+            .apply_cdr(0.002, &[0, 1, 0, 0, 0xff, 0xff, 0xff, 0x7f])
+            .is_err());
         assert_eq!(i.counters().undecodable, 2);
     }
 
@@ -519,7 +612,10 @@ mod tests {
         // rclpy.serialization.serialize_message(ActivationCommand(group_names=['a'],
         // excitation=[0.5], header.frame_id='x')) with the generated myolattice type.
         let hex = "000100000000000000000000020000007800647301000000020000006100696f01000000000000000000e03f";
-        let bytes: Vec<u8> = (0..hex.len()).step_by(2).map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap()).collect();
+        let bytes: Vec<u8> = (0..hex.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap())
+            .collect();
         let cmd = decode_activation_cdr(&bytes).unwrap();
         assert_eq!(cmd.header.frame_id, "x");
         assert_eq!(cmd.group_names, vec!["a".to_string()]);
@@ -527,7 +623,12 @@ mod tests {
         // And our encoder writes the same body (padding bytes aside, which rclpy leaves unspecified).
         let ours = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&cmd).unwrap();
         assert_eq!(ours.len(), bytes.len() - 4);
-        let differing = ours.iter().zip(&bytes[4..]).enumerate().filter(|(k, (a, b))| a != b && !(14..16).contains(k) && !(26..28).contains(k)).count();
+        let differing = ours
+            .iter()
+            .zip(&bytes[4..])
+            .enumerate()
+            .filter(|(k, (a, b))| a != b && !(14..16).contains(k) && !(26..28).contains(k))
+            .count();
         assert_eq!(differing, 0, "ours {:02x?}", ours);
     }
 }

@@ -10,10 +10,20 @@ use crate::interfaces::visualization_msgs::{Marker, MarkerArray};
 /// Blue (0) → red (1) colour ramp; the input is clamped to [0, 1], NaN gives grey.
 pub fn ramp(x: f64) -> ColorRGBA {
     if !x.is_finite() {
-        return ColorRGBA { r: 0.5, g: 0.5, b: 0.5, a: 1.0 };
+        return ColorRGBA {
+            r: 0.5,
+            g: 0.5,
+            b: 0.5,
+            a: 1.0,
+        };
     }
     let x = x.clamp(0.0, 1.0) as f32;
-    ColorRGBA { r: x, g: 0.15 + 0.5 * (1.0 - (2.0 * x - 1.0).abs()), b: 1.0 - x, a: 1.0 }
+    ColorRGBA {
+        r: x,
+        g: 0.15 + 0.5 * (1.0 - (2.0 * x - 1.0).abs()),
+        b: 1.0 - x,
+        a: 1.0,
+    }
 }
 
 /// Indices of up to `max` fibres spread evenly over `count`.
@@ -24,7 +34,13 @@ pub fn chosen_fibres(count: usize, max: usize) -> impl Iterator<Item = usize> {
 
 /// Builds the marker array (namespace `fibres`: one LINE_STRIP per drawn fibre,
 /// id = fibre index; namespace `lattice`: one POINTS marker, id 0).
-pub fn build(b: &dyn MuscleBackend, settings: &Settings, stamp: Time, out: &mut MarkerArray, scratch: &mut Vec<nalgebra::Vector3<f64>>) {
+pub fn build(
+    b: &dyn MuscleBackend,
+    settings: &Settings,
+    stamp: Time,
+    out: &mut MarkerArray,
+    scratch: &mut Vec<nalgebra::Vector3<f64>>,
+) {
     let s = b.state();
     out.markers.clear();
     let mut header = crate::interfaces::std_msgs::Header::default();
@@ -40,7 +56,11 @@ pub fn build(b: &dyn MuscleBackend, settings: &Settings, stamp: Time, out: &mut 
         let points: Vec<Point> = scratch
             .iter()
             .filter(|p| p.iter().all(|x| x.is_finite()))
-            .map(|p| Point { x: p.x, y: p.y, z: p.z })
+            .map(|p| Point {
+                x: p.x,
+                y: p.y,
+                z: p.z,
+            })
             .collect();
         if points.len() < 2 {
             continue;
@@ -51,7 +71,11 @@ pub fn build(b: &dyn MuscleBackend, settings: &Settings, stamp: Time, out: &mut 
             id: f as i32,
             type_: Marker::LINE_STRIP,
             action: Marker::ADD,
-            scale: Vector3 { x: 0.0008, y: 0.0, z: 0.0 },
+            scale: Vector3 {
+                x: 0.0008,
+                y: 0.0,
+                z: 0.0,
+            },
             color: c,
             colors: vec![c; points.len()],
             points,
@@ -62,7 +86,11 @@ pub fn build(b: &dyn MuscleBackend, settings: &Settings, stamp: Time, out: &mut 
         .control_points
         .iter()
         .filter(|p| p.iter().all(|x| x.is_finite()))
-        .map(|p| Point { x: p.x, y: p.y, z: p.z })
+        .map(|p| Point {
+            x: p.x,
+            y: p.y,
+            z: p.z,
+        })
         .collect();
     out.markers.push(Marker {
         header,
@@ -70,8 +98,17 @@ pub fn build(b: &dyn MuscleBackend, settings: &Settings, stamp: Time, out: &mut 
         id: 0,
         type_: Marker::POINTS,
         action: Marker::ADD,
-        scale: Vector3 { x: 0.002, y: 0.002, z: 0.0 },
-        color: ColorRGBA { r: 0.9, g: 0.9, b: 0.9, a: 1.0 },
+        scale: Vector3 {
+            x: 0.002,
+            y: 0.002,
+            z: 0.0,
+        },
+        color: ColorRGBA {
+            r: 0.9,
+            g: 0.9,
+            b: 0.9,
+            a: 1.0,
+        },
         points,
         ..Default::default()
     });
@@ -86,7 +123,10 @@ mod tests {
     #[test]
     fn markers_cover_fibres_and_lattice() {
         let m = SyntheticMuscle::from_model(MuscleModel::bundled_soleus(), "b".into(), 1e-3);
-        let settings = Settings { marker_max_fibres: 5, ..Settings::default() };
+        let settings = Settings {
+            marker_max_fibres: 5,
+            ..Settings::default()
+        };
         let mut out = MarkerArray::default();
         let mut scratch = Vec::new();
         build(&m, &settings, Time::default(), &mut out, &mut scratch);

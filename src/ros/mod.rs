@@ -5,12 +5,12 @@
 //! * [`args`]: `--ros-args` parsing, remaps, parameter files, name resolution;
 //! * [`input`]: activation-command validation, stale-input decay and counters.
 pub mod args;
-pub mod input;
 pub mod backend;
-mod real;
+pub mod input;
 pub mod markers;
 pub mod node;
 pub mod qos;
+mod real;
 pub mod settings;
 
 pub use node::{run, NodeError, NodeRunOptions};

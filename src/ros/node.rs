@@ -9,15 +9,16 @@ use crate::interfaces::builtin_interfaces::Time;
 use crate::interfaces::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use crate::interfaces::geometry_msgs::WrenchStamped;
 use crate::interfaces::myolattice::{
-    ActivationCommand, ControlLattice, FibreStates, ModelInfo, MuscleState, ResetRequest, ResetResponse,
+    ActivationCommand, ControlLattice, FibreStates, ModelInfo, MuscleState, ResetRequest,
+    ResetResponse,
 };
 use crate::interfaces::rosgraph_msgs::Clock;
 use crate::interfaces::std_msgs::Float64MultiArray;
 use crate::interfaces::visualization_msgs::MarkerArray;
 use crate::interfaces::RosMessage;
 use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions as RosNodeOptions, ParameterValue, Publisher,
-    QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions as RosNodeOptions, ParameterValue,
+    Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,
 };
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -88,7 +89,9 @@ pub struct DiscoveryConfig {
 /// `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` (or `OFF`, which on this node also means
 /// loopback only) or `ROS_LOCALHOST_ONLY=1` restrict the participant to 127.0.0.1;
 /// `SUBNET` or unset mean all interfaces (ROS's default).
-pub fn discovery_from_env(get: impl Fn(&str) -> Option<String>) -> Result<DiscoveryConfig, NodeError> {
+pub fn discovery_from_env(
+    get: impl Fn(&str) -> Option<String>,
+) -> Result<DiscoveryConfig, NodeError> {
     let domain_id = match get("ROS_DOMAIN_ID").map(|s| s.trim().to_string()) {
         None => 0,
         Some(s) if s.is_empty() => 0,
@@ -117,7 +120,10 @@ pub fn discovery_from_env(get: impl Fn(&str) -> Option<String>) -> Result<Discov
             })
         }
     };
-    Ok(DiscoveryConfig { domain_id, localhost_only })
+    Ok(DiscoveryConfig {
+        domain_id,
+        localhost_only,
+    })
 }
 
 fn to_ros(v: &ParamValue) -> ParameterValue {
@@ -175,7 +181,7 @@ const P_DIAG: usize = 5;
 
 /// Steps between publications for a rate (Hz) at step `dt` (s); 0 = never.
 pub fn steps_per_publish(rate: f64, dt: f64) -> u64 {
-    if !(rate > 0.0) || !(dt > 0.0) {
+    if rate.is_nan() || dt.is_nan() || rate <= 0.0 || dt <= 0.0 {
         return 0;
     }
     ((1.0 / (rate * dt)).round() as u64).max(1)
@@ -194,7 +200,9 @@ struct Outputs {
 struct Inputs {
     activation: Subscription<ActivationCommand>,
     array: Subscription<Float64MultiArray>,
-    clock: Subscription<Clock>,
+    /// Created when use_sim_time is first true (avoids a second /clock topic type
+    /// beside ros2-client's own one while sim time is off).
+    clock: Option<Subscription<Clock>>,
     reset: Server<ResetRequest, ResetResponse>,
 }
 
@@ -207,14 +215,28 @@ fn make_name(fqn: &str) -> Result<Name, NodeError> {
     Name::parse(fqn).map_err(|e| NodeError::Dds(format!("name {fqn}: {e:?}")))
 }
 
-fn publisher<M: RosMessage>(node: &mut Node, fqn: &str, q: &QosProfile) -> Result<Publisher<M>, NodeError> {
-    let topic = node.create_topic(&make_name(fqn)?, topic_type::<M>(), q).map_err(dds(fqn))?;
-    node.create_publisher::<M>(&topic, Some(q.clone())).map_err(dds(fqn))
+fn publisher<M: RosMessage>(
+    node: &mut Node,
+    fqn: &str,
+    q: &QosProfile,
+) -> Result<Publisher<M>, NodeError> {
+    let topic = node
+        .create_topic(&make_name(fqn)?, topic_type::<M>(), q)
+        .map_err(dds(fqn))?;
+    node.create_publisher::<M>(&topic, Some(q.clone()))
+        .map_err(dds(fqn))
 }
 
-fn subscription<M: RosMessage>(node: &mut Node, fqn: &str, q: &QosProfile) -> Result<Subscription<M>, NodeError> {
-    let topic = node.create_topic(&make_name(fqn)?, topic_type::<M>(), q).map_err(dds(fqn))?;
-    node.create_subscription::<M>(&topic, Some(q.clone())).map_err(dds(fqn))
+fn subscription<M: RosMessage>(
+    node: &mut Node,
+    fqn: &str,
+    q: &QosProfile,
+) -> Result<Subscription<M>, NodeError> {
+    let topic = node
+        .create_topic(&make_name(fqn)?, topic_type::<M>(), q)
+        .map_err(dds(fqn))?;
+    node.create_subscription::<M>(&topic, Some(q.clone()))
+        .map_err(dds(fqn))
 }
 
 /// Resolved names of every endpoint (after namespace and remaps).
@@ -269,9 +291,13 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
     let ra = &opts.ros_args;
     let id = ra.node_identity("myolattice", "/")?;
     let overrides = ra.parameters_for(&id)?;
-    let (mut values, unknown) = Settings::initial_values(&overrides).map_err(NodeError::Parameter)?;
+    let (mut values, unknown) =
+        Settings::initial_values(&overrides).map_err(NodeError::Parameter)?;
     for u in unknown {
-        log::warn!("ignoring unknown parameter '{u}' (not declared by {})", id.fully_qualified());
+        log::warn!(
+            "ignoring unknown parameter '{u}' (not declared by {})",
+            id.fully_qualified()
+        );
     }
     if opts.demo {
         values.insert("demo".into(), ParamValue::Bool(true));
@@ -302,22 +328,27 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
     // types and ranges per `settings::check`; start-up-only parameters keep
     // their start-up value.
     let startup = values.clone();
-    let mut node_opts = RosNodeOptions::new().enable_rosout(true).parameter_validator(Box::new(
-        move |name: &str, v: &ParameterValue| -> Result<(), String> {
-            let pv = from_ros(v).ok_or_else(|| format!("'{name}': unsupported parameter type"))?;
-            if let Some(d) = settings::declarations().iter().find(|d| d.name == name) {
-                if d.startup_only && startup.get(name) != Some(&pv) {
-                    return Err(format!("'{name}' can only be set at start-up"));
+    let mut node_opts = RosNodeOptions::new()
+        .enable_rosout(true)
+        .parameter_validator(Box::new(
+            move |name: &str, v: &ParameterValue| -> Result<(), String> {
+                let pv =
+                    from_ros(v).ok_or_else(|| format!("'{name}': unsupported parameter type"))?;
+                if let Some(d) = settings::declarations().iter().find(|d| d.name == name) {
+                    if d.startup_only && startup.get(name) != Some(&pv) {
+                        return Err(format!("'{name}' can only be set at start-up"));
+                    }
                 }
-            }
-            settings::check(name, &pv).map(|_| ())
-        },
-    ));
+                settings::check(name, &pv).map(|_| ())
+            },
+        ));
     for (k, v) in &values {
         node_opts = node_opts.declare_parameter(k, to_ros(v));
     }
     let node_name = NodeName::new(&id.namespace, &id.name).map_err(dds("node name"))?;
-    let mut node = context.new_node(node_name, node_opts).map_err(dds("node"))?;
+    let mut node = context
+        .new_node(node_name, node_opts)
+        .map_err(dds("node"))?;
 
     let ep = Endpoints::resolve(ra, &id)?;
     let outputs = Outputs {
@@ -334,10 +365,10 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         "basic" => ServiceMapping::Basic,
         _ => ServiceMapping::Enhanced,
     };
-    let inputs = Inputs {
+    let mut inputs = Inputs {
         activation: subscription(&mut node, &ep.activation, &qos::COMMAND)?,
         array: subscription(&mut node, &ep.activation_array, &qos::COMMAND)?,
-        clock: subscription(&mut node, &ep.clock, &qos::CLOCK)?,
+        clock: None,
         reset: node
             .create_server::<ResetRequest, ResetResponse>(
                 mapping,
@@ -361,12 +392,17 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         .map_err(|e| NodeError::Dds(format!("spinner thread: {e}")))?;
 
     // Shared memory (issue 6), published every step.
-    let mut shm = if settings.shm_enable { open_shm(&settings, &id, muscle.as_ref())? } else { None };
+    let mut shm = if settings.shm_enable {
+        open_shm(&settings, &id, muscle.as_ref())?
+    } else {
+        None
+    };
 
     // Signals.
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| NodeError::Dds(format!("signal: {e}")))?;
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .map_err(|e| NodeError::Dds(format!("signal: {e}")))?;
     }
 
     log::info!(
@@ -414,6 +450,7 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         last_status_steps: 0,
         last_fault_log: f64::NEG_INFINITY,
         fault_logged: 0,
+        skipped_for_stamp: 0,
     };
     lp.publish_info(muscle.as_ref(), &outputs);
     let catchup_warn = std::cell::Cell::new(f64::NEG_INFINITY);
@@ -442,6 +479,18 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             }
         }
         settings = lp.settings.clone();
+        if settings.use_sim_time && inputs.clock.is_none() {
+            match subscription::<Clock>(&mut node, &ep.clock, &qos::CLOCK) {
+                Ok(s) => {
+                    log::info!(
+                        "use_sim_time: following {} (rosgraph_msgs/msg/Clock)",
+                        ep.clock
+                    );
+                    inputs.clock = Some(s);
+                }
+                Err(e) => log::error!("cannot subscribe to {}: {e}", ep.clock),
+            }
+        }
         // How many steps are due?
         let due: u64 = if settings.use_sim_time {
             match (lp.clock, lp.clock_origin) {
@@ -451,7 +500,11 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         } else {
             (now / dt).floor() as u64
         };
-        let target = if settings.use_sim_time { due.saturating_sub(lp.sim_steps_since_origin) } else { due.saturating_sub(paced_steps) };
+        let target = if settings.use_sim_time {
+            due.saturating_sub(lp.sim_steps_since_origin)
+        } else {
+            due.saturating_sub(paced_steps)
+        };
         let max = settings.max_catchup_steps as u64;
         let n = if target > max {
             let skipped = target - max;
@@ -465,6 +518,7 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             }
             if !settings.use_sim_time {
                 paced_steps += skipped;
+                lp.skipped_for_stamp += skipped;
             } else {
                 lp.sim_steps_since_origin += skipped;
             }
@@ -487,7 +541,8 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             lp.stats.n_lag += 1;
         }
         let now2 = lp.start.elapsed().as_secs_f64();
-        if settings.diagnostics_rate > 0.0 && now2 - lp.last_diag >= 1.0 / settings.diagnostics_rate {
+        if settings.diagnostics_rate > 0.0 && now2 - lp.last_diag >= 1.0 / settings.diagnostics_rate
+        {
             lp.last_diag = now2;
             lp.publish_diagnostics(muscle.as_ref(), &input, &outputs, shm.is_some());
         }
@@ -536,7 +591,11 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
 }
 
 fn input_config(s: &Settings) -> InputConfig {
-    InputConfig { timeout: s.input_timeout, decay_time: s.stale_decay_time, warn_interval: s.warn_interval }
+    InputConfig {
+        timeout: s.input_timeout,
+        decay_time: s.stale_decay_time,
+        warn_interval: s.warn_interval,
+    }
 }
 
 fn read_settings(node: &Node) -> Option<Settings> {
@@ -545,7 +604,10 @@ fn read_settings(node: &Node) -> Option<Settings> {
         let v = node.get_parameter(d.name).and_then(|v| from_ros(&v))?;
         m.insert(d.name.to_string(), v);
     }
-    if let Some(v) = node.get_parameter("use_sim_time").and_then(|v| from_ros(&v)) {
+    if let Some(v) = node
+        .get_parameter("use_sim_time")
+        .and_then(|v| from_ros(&v))
+    {
         m.insert("use_sim_time".into(), v);
     }
     Settings::from_map(&m).ok()
@@ -557,7 +619,8 @@ fn open_shm(
     muscle: &dyn MuscleBackend,
 ) -> Result<Option<crate::shm::ShmPublisher>, NodeError> {
     use crate::shm::{service_name_for, ShmConfig, ShmLayout, ShmPublisher};
-    let name = service_name_for(&id.namespace, &id.name).map_err(|e| NodeError::Shm(e.to_string()))?;
+    let name =
+        service_name_for(&id.namespace, &id.name).map_err(|e| NodeError::Shm(e.to_string()))?;
     let mut cfg = ShmConfig::new(name.clone());
     cfg.max_subscribers = s.shm_max_subscribers;
     if !s.shm_prefix.is_empty() {
@@ -598,17 +661,25 @@ struct Loop {
     last_status_steps: u64,
     last_fault_log: f64,
     fault_logged: u64,
+    /// Steps skipped while behind real time: stamps keep following the wall clock.
+    skipped_for_stamp: u64,
 }
 
 impl Loop {
     fn stamp(&self) -> Time {
         if self.settings.use_sim_time {
             match (self.clock_origin, self.clock) {
-                (Some(o), Some(_)) => Time::from_nanos(o + (self.sim_steps_since_origin as f64 * self.dt * 1e9) as i64),
+                (Some(o), Some(_)) => Time::from_nanos(
+                    o + (self.sim_steps_since_origin as f64 * self.dt * 1e9) as i64,
+                ),
                 _ => Time::default(),
             }
         } else {
-            Time::from_nanos(self.wall0.as_nanos() + (self.total_steps as f64 * self.dt * 1e9).round() as i64)
+            Time::from_nanos(
+                self.wall0.as_nanos()
+                    + ((self.total_steps + self.skipped_for_stamp) as f64 * self.dt * 1e9).round()
+                        as i64,
+            )
         }
     }
 
@@ -645,7 +716,10 @@ impl Loop {
             }
         }
         for _ in 0..1000 {
-            match inputs.clock.take() {
+            let Some(clock) = inputs.clock.as_ref() else {
+                break;
+            };
+            match clock.take() {
                 Ok(Some((c, _))) => {
                     let ns = c.clock.as_nanos();
                     match (self.clock, self.clock_origin) {
@@ -705,7 +779,9 @@ impl Loop {
         let dt = self.dt;
         let sim_t = self.total_steps as f64 * dt;
         input.tick(now, dt);
-        let fresh = input.age(now).is_some_and(|a| a <= self.settings.input_timeout || self.settings.input_timeout <= 0.0);
+        let fresh = input.age(now).is_some_and(|a| {
+            a <= self.settings.input_timeout || self.settings.input_timeout <= 0.0
+        });
         if self.settings.demo && !fresh {
             let e = demo_excitation(sim_t, self.settings.demo_period, self.settings.demo_max);
             self.excitation.iter_mut().for_each(|x| *x = e);
@@ -763,16 +839,28 @@ impl Loop {
         if every(self.settings.state_rate) {
             self.msg_state.fill_from(state, stamp, &frame);
             self.msg_wrench.fill_from(state, stamp, &frame);
-            self.send(P_STATE, outputs.state.publish(self.msg_state.clone()).is_ok());
-            self.send(P_WRENCH, outputs.wrench.publish(self.msg_wrench.clone()).is_ok());
+            self.send(
+                P_STATE,
+                outputs.state.publish(self.msg_state.clone()).is_ok(),
+            );
+            self.send(
+                P_WRENCH,
+                outputs.wrench.publish(self.msg_wrench.clone()).is_ok(),
+            );
         }
         if every(self.settings.fibre_rate) {
             self.msg_fibres.fill_from(state, stamp, &frame);
-            self.send(P_FIBRES, outputs.fibres.publish(self.msg_fibres.clone()).is_ok());
+            self.send(
+                P_FIBRES,
+                outputs.fibres.publish(self.msg_fibres.clone()).is_ok(),
+            );
         }
         if every(self.settings.lattice_rate) {
             self.msg_lattice.fill_from(state, stamp, &frame);
-            self.send(P_LATTICE, outputs.lattice.publish(self.msg_lattice.clone()).is_ok());
+            self.send(
+                P_LATTICE,
+                outputs.lattice.publish(self.msg_lattice.clone()).is_ok(),
+            );
         }
     }
 
@@ -785,7 +873,11 @@ impl Loop {
     }
 
     fn publish_info(&mut self, muscle: &dyn MuscleBackend, outputs: &Outputs) {
-        let mut info = model_info(muscle, self.settings.state_rate.min(1.0 / self.dt), self.settings.marker_rate);
+        let mut info = model_info(
+            muscle,
+            self.settings.state_rate.min(1.0 / self.dt),
+            self.settings.marker_rate,
+        );
         info.header.set(self.stamp(), &self.settings.frame_id);
         if let Err(e) = outputs.info.publish(info) {
             log::warn!("model_info publish failed: {e:?}");
@@ -794,33 +886,61 @@ impl Loop {
 
     fn publish_markers(&mut self, muscle: &dyn MuscleBackend, outputs: &Outputs) {
         let stamp = self.stamp();
-        super::markers::build(muscle, &self.settings, stamp, &mut self.msg_markers, &mut self.scratch);
+        super::markers::build(
+            muscle,
+            &self.settings,
+            stamp,
+            &mut self.msg_markers,
+            &mut self.scratch,
+        );
         let ok = outputs.markers.publish(self.msg_markers.clone()).is_ok();
         self.send(P_MARKERS, ok);
     }
 
-    fn publish_diagnostics(&mut self, muscle: &dyn MuscleBackend, input: &ActivationInput, outputs: &Outputs, shm: bool) {
+    fn publish_diagnostics(
+        &mut self,
+        muscle: &dyn MuscleBackend,
+        input: &ActivationInput,
+        outputs: &Outputs,
+        shm: bool,
+    ) {
         let c = input.counters();
         let st = &self.stats;
         let rejected = c.non_finite + c.wrong_length + c.unknown_group + c.undecodable;
         let last = &self.last_stats;
         let recent_skips = st.skipped_steps > last.skipped_steps;
         let (level, message) = if st.non_finite_states > 0 || st.step_errors > last.step_errors {
-            (DiagnosticStatus::ERROR, "numerical fault: muscle was reset to rest".to_string())
+            (
+                DiagnosticStatus::ERROR,
+                "numerical fault: muscle was reset to rest".to_string(),
+            )
         } else if input.is_stale() {
-            (DiagnosticStatus::WARN, "activation input stale: excitation decaying to 0".to_string())
+            (
+                DiagnosticStatus::WARN,
+                "activation input stale: excitation decaying to 0".to_string(),
+            )
         } else if recent_skips {
-            (DiagnosticStatus::WARN, "simulation fell behind real time".to_string())
+            (
+                DiagnosticStatus::WARN,
+                "simulation fell behind real time".to_string(),
+            )
         } else {
             (DiagnosticStatus::OK, "running".to_string())
         };
         let s = muscle.state();
-        let mean_lag = if st.n_lag > 0 { st.sum_lag / st.n_lag as f64 } else { 0.0 };
+        let mean_lag = if st.n_lag > 0 {
+            st.sum_lag / st.n_lag as f64
+        } else {
+            0.0
+        };
         let values = vec![
             KeyValue::new("steps", st.steps),
             KeyValue::new("sim_time_s", format!("{:.6}", s.time)),
             KeyValue::new("dt_s", self.dt),
-            KeyValue::new("tendon_force_N", format!("{:.3}", crate::interfaces::tendon_force(s))),
+            KeyValue::new(
+                "tendon_force_N",
+                format!("{:.3}", crate::interfaces::tendon_force(s)),
+            ),
             KeyValue::new("volume_error", format!("{:.3e}", s.volume_error)),
             KeyValue::new("commands_received", c.received),
             KeyValue::new("commands_accepted", c.accepted),
@@ -904,7 +1024,9 @@ pub fn state_is_finite(s: &crate::mechanics::MuscleState) -> bool {
         && s.volume.is_finite()
         && s.volume_error.is_finite()
         && s.muscle_tendon_length.is_finite()
-        && s.control_points.iter().all(|p| p.iter().all(|x| x.is_finite()))
+        && s.control_points
+            .iter()
+            .all(|p| p.iter().all(|x| x.is_finite()))
         && s.fibres.iter().all(|f| {
             f.length.is_finite()
                 && f.velocity.is_finite()
@@ -923,16 +1045,46 @@ mod tests {
     #[test]
     fn env_discovery() {
         let env = |pairs: &'static [(&'static str, &'static str)]| {
-            move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string())
+            move |k: &str| {
+                pairs
+                    .iter()
+                    .find(|(n, _)| *n == k)
+                    .map(|(_, v)| v.to_string())
+            }
         };
-        assert_eq!(discovery_from_env(env(&[])).unwrap(), DiscoveryConfig { domain_id: 0, localhost_only: false });
-        let d = discovery_from_env(env(&[("ROS_DOMAIN_ID", "42"), ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")])).unwrap();
-        assert_eq!(d, DiscoveryConfig { domain_id: 42, localhost_only: true });
-        assert!(discovery_from_env(env(&[("ROS_LOCALHOST_ONLY", "1")])).unwrap().localhost_only);
-        assert!(!discovery_from_env(env(&[("ROS_LOCALHOST_ONLY", "1"), ("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")]))
+        assert_eq!(
+            discovery_from_env(env(&[])).unwrap(),
+            DiscoveryConfig {
+                domain_id: 0,
+                localhost_only: false
+            }
+        );
+        let d = discovery_from_env(env(&[
+            ("ROS_DOMAIN_ID", "42"),
+            ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
+        ]))
+        .unwrap();
+        assert_eq!(
+            d,
+            DiscoveryConfig {
+                domain_id: 42,
+                localhost_only: true
+            }
+        );
+        assert!(
+            discovery_from_env(env(&[("ROS_LOCALHOST_ONLY", "1")]))
+                .unwrap()
+                .localhost_only
+        );
+        // The deprecated ROS_LOCALHOST_ONLY=1 still restricts (the safer reading).
+        assert!(
+            discovery_from_env(env(&[
+                ("ROS_LOCALHOST_ONLY", "1"),
+                ("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+            ]))
             .unwrap()
             .localhost_only
-            == false);
+        );
         assert!(discovery_from_env(env(&[("ROS_DOMAIN_ID", "300")])).is_err());
         assert!(discovery_from_env(env(&[("ROS_DOMAIN_ID", "x")])).is_err());
         assert!(discovery_from_env(env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "MARS")])).is_err());
@@ -950,7 +1102,15 @@ mod tests {
     #[test]
     fn endpoints_follow_namespace_and_remaps() {
         let ra = RosArgs::parse(
-            ["--ros-args", "-r", "__ns:=/leg", "-r", "activation:=/emg/soleus"].iter().map(|s| s.to_string()),
+            [
+                "--ros-args",
+                "-r",
+                "__ns:=/leg",
+                "-r",
+                "activation:=/emg/soleus",
+            ]
+            .iter()
+            .map(|s| s.to_string()),
         )
         .unwrap();
         let id = ra.node_identity("myolattice", "/").unwrap();

@@ -14,14 +14,24 @@ pub struct RealMuscle {
 }
 
 /// Builds the real muscle from a model and an optional mechanics config file (YAML).
-pub fn build(model: MuscleModel, source: String, config: Option<&Path>) -> Result<Box<dyn MuscleBackend>, BackendError> {
+pub fn build(
+    model: MuscleModel,
+    source: String,
+    config: Option<&Path>,
+) -> Result<Box<dyn MuscleBackend>, BackendError> {
     let config = match config {
         None => MechanicsConfig::default(),
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| BackendError::Config { path: p.to_path_buf(), reason: e.to_string() })?;
-            MechanicsConfig::from_yaml_str(&text, &p.display().to_string())
-                .map_err(|e| BackendError::Config { path: p.to_path_buf(), reason: e.to_string() })?
+            let text = std::fs::read_to_string(p).map_err(|e| BackendError::Config {
+                path: p.to_path_buf(),
+                reason: e.to_string(),
+            })?;
+            MechanicsConfig::from_yaml_str(&text, &p.display().to_string()).map_err(|e| {
+                BackendError::Config {
+                    path: p.to_path_buf(),
+                    reason: e.to_string(),
+                }
+            })?
         }
     };
     let muscle = Muscle::new(&model, &config).map_err(|e| BackendError::Muscle(e.to_string()))?;
@@ -30,7 +40,11 @@ pub fn build(model: MuscleModel, source: String, config: Option<&Path>) -> Resul
         name: model.name.clone(),
         format_version: crate::model::FORMAT_VERSION.to_string(),
         source,
-        knots: [k[0].knots().to_vec(), k[1].knots().to_vec(), k[2].knots().to_vec()],
+        knots: [
+            k[0].knots().to_vec(),
+            k[1].knots().to_vec(),
+            k[2].knots().to_vec(),
+        ],
         aponeuroses: model.aponeuroses.iter().map(|f| format!("{f:?}")).collect(),
         rest_volume: muscle.state().rest_volume,
         rest_muscle_tendon_length: muscle.rest_muscle_tendon_length(),
@@ -50,7 +64,9 @@ impl MuscleBackend for RealMuscle {
         self.muscle.fibre_group(fibre)
     }
     fn set_group_excitations(&mut self, values: &[f64]) -> Result<(), String> {
-        self.muscle.set_group_excitations(values).map_err(|e| e.to_string())
+        self.muscle
+            .set_group_excitations(values)
+            .map_err(|e| e.to_string())
     }
     fn step(&mut self) -> Result<(), String> {
         self.muscle.step().map(|_| ()).map_err(|e| e.to_string())

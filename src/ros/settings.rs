@@ -48,30 +48,110 @@ pub struct ParamDecl {
 /// Every parameter the node declares (besides the built-in `use_sim_time`).
 pub fn declarations() -> Vec<ParamDecl> {
     use ParamValue::*;
-    let d = |name, default, startup_only, description| ParamDecl { name, default, startup_only, description };
+    let d = |name, default, startup_only, description| ParamDecl {
+        name,
+        default,
+        startup_only,
+        description,
+    };
     vec![
-        d("frame_id", String("muscle".into()), false, "frame of every stamped message"),
-        d("state_rate", Double(1000.0), false, "Hz, muscle_state and tendon_force"),
+        d(
+            "frame_id",
+            String("muscle".into()),
+            false,
+            "frame of every stamped message",
+        ),
+        d(
+            "state_rate",
+            Double(1000.0),
+            false,
+            "Hz, muscle_state and tendon_force",
+        ),
         d("fibre_rate", Double(100.0), false, "Hz, fibre_states"),
         d("lattice_rate", Double(100.0), false, "Hz, control_lattice"),
-        d("marker_rate", Double(10.0), false, "Hz, markers (0 disables)"),
+        d(
+            "marker_rate",
+            Double(10.0),
+            false,
+            "Hz, markers (0 disables)",
+        ),
         d("diagnostics_rate", Double(1.0), false, "Hz, /diagnostics"),
-        d("input_timeout", Double(0.5), false, "s without a command before input is stale"),
-        d("stale_decay_time", Double(0.05), false, "s, decay time constant when stale"),
-        d("warn_interval", Double(1.0), false, "s between two warnings of one kind"),
-        d("marker_color", String("activation".into()), false, "activation or pennation"),
+        d(
+            "input_timeout",
+            Double(0.5),
+            false,
+            "s without a command before input is stale",
+        ),
+        d(
+            "stale_decay_time",
+            Double(0.05),
+            false,
+            "s, decay time constant when stale",
+        ),
+        d(
+            "warn_interval",
+            Double(1.0),
+            false,
+            "s between two warnings of one kind",
+        ),
+        d(
+            "marker_color",
+            String("activation".into()),
+            false,
+            "activation or pennation",
+        ),
         d("marker_max_fibres", Integer(64), false, "fibres drawn"),
-        d("marker_samples", Integer(16), false, "points per fibre line strip"),
+        d(
+            "marker_samples",
+            Integer(16),
+            false,
+            "points per fibre line strip",
+        ),
         d("demo", Bool(false), false, "built-in excitation pattern"),
         d("demo_period", Double(4.0), false, "s, demo period"),
         d("demo_max", Double(0.8), false, "demo peak excitation"),
-        d("max_catchup_steps", Integer(50), false, "steps per loop pass when behind"),
-        d("shm.enable", Bool(true), true, "iceoryx2 shared-memory output"),
-        d("shm.max_subscribers", Integer(8), true, "shared-memory consumers"),
-        d("shm.prefix", String(std::string::String::new()), true, "iceoryx2 file prefix"),
-        d("shm.root_path", String(std::string::String::new()), true, "iceoryx2 root folder"),
-        d("reset_service_mapping", String("enhanced".into()), true, "enhanced, cyclone or basic"),
-        d("model", String(std::string::String::new()), true, "model file; empty: --model or the bundled soleus"),
+        d(
+            "max_catchup_steps",
+            Integer(50),
+            false,
+            "steps per loop pass when behind",
+        ),
+        d(
+            "shm.enable",
+            Bool(true),
+            true,
+            "iceoryx2 shared-memory output",
+        ),
+        d(
+            "shm.max_subscribers",
+            Integer(8),
+            true,
+            "shared-memory consumers",
+        ),
+        d(
+            "shm.prefix",
+            String(std::string::String::new()),
+            true,
+            "iceoryx2 file prefix",
+        ),
+        d(
+            "shm.root_path",
+            String(std::string::String::new()),
+            true,
+            "iceoryx2 root folder",
+        ),
+        d(
+            "reset_service_mapping",
+            String("enhanced".into()),
+            true,
+            "enhanced, cyclone or basic",
+        ),
+        d(
+            "model",
+            String(std::string::String::new()),
+            true,
+            "model file; empty: --model or the bundled soleus",
+        ),
     ]
 }
 
@@ -161,37 +241,56 @@ pub fn check(name: &str, value: &ParamValue) -> Result<ParamValue, String> {
     let v = match (&decl.default, value) {
         (ParamValue::Double(_), ParamValue::Integer(i)) => ParamValue::Double(*i as f64),
         (a, b) if std::mem::discriminant(a) == std::mem::discriminant(b) => b.clone(),
-        (a, b) => return Err(format!("'{name}' must be {} (like {a}), got '{b}'", type_name(a))),
+        (a, b) => {
+            return Err(format!(
+                "'{name}' must be {} (like {a}), got '{b}'",
+                type_name(a)
+            ))
+        }
     };
     let positive = |x: f64, allow_zero: bool| -> Result<(), String> {
         if !x.is_finite() || x < 0.0 || (!allow_zero && x == 0.0) {
-            Err(format!("'{name}' must be {} and finite, got {x}", if allow_zero { ">= 0" } else { "> 0" }))
+            Err(format!(
+                "'{name}' must be {} and finite, got {x}",
+                if allow_zero { ">= 0" } else { "> 0" }
+            ))
         } else {
             Ok(())
         }
     };
     match (name, &v) {
-        ("state_rate" | "fibre_rate" | "lattice_rate" | "diagnostics_rate" | "demo_period", ParamValue::Double(x)) => {
-            positive(*x, false)?
-        }
-        ("marker_rate" | "input_timeout" | "stale_decay_time" | "warn_interval", ParamValue::Double(x)) => {
-            positive(*x, true)?
-        }
+        (
+            "state_rate" | "fibre_rate" | "lattice_rate" | "diagnostics_rate" | "demo_period",
+            ParamValue::Double(x),
+        ) => positive(*x, false)?,
+        (
+            "marker_rate" | "input_timeout" | "stale_decay_time" | "warn_interval",
+            ParamValue::Double(x),
+        ) => positive(*x, true)?,
         ("demo_max", ParamValue::Double(x)) if !(0.0..=1.0).contains(x) => {
             return Err(format!("'demo_max' must be in [0, 1], got {x}"))
         }
         ("marker_color", ParamValue::String(s)) if s != "activation" && s != "pennation" => {
-            return Err(format!("'marker_color' must be 'activation' or 'pennation', got '{s}'"))
+            return Err(format!(
+                "'marker_color' must be 'activation' or 'pennation', got '{s}'"
+            ))
         }
-        ("reset_service_mapping", ParamValue::String(s)) if !["enhanced", "cyclone", "basic"].contains(&s.as_str()) => {
-            return Err(format!("'reset_service_mapping' must be enhanced, cyclone or basic, got '{s}'"))
-        }
-        ("marker_max_fibres" | "marker_samples" | "max_catchup_steps" | "shm.max_subscribers", ParamValue::Integer(i))
-            if *i < 1 || *i > 100_000 =>
+        ("reset_service_mapping", ParamValue::String(s))
+            if !["enhanced", "cyclone", "basic"].contains(&s.as_str()) =>
         {
+            return Err(format!(
+                "'reset_service_mapping' must be enhanced, cyclone or basic, got '{s}'"
+            ))
+        }
+        (
+            "marker_max_fibres" | "marker_samples" | "max_catchup_steps" | "shm.max_subscribers",
+            ParamValue::Integer(i),
+        ) if *i < 1 || *i > 100_000 => {
             return Err(format!("'{name}' must be in [1, 100000], got {i}"))
         }
-        ("frame_id", ParamValue::String(s)) if s.is_empty() => return Err("'frame_id' must not be empty".into()),
+        ("frame_id", ParamValue::String(s)) if s.is_empty() => {
+            return Err("'frame_id' must not be empty".into())
+        }
         _ => {}
     }
     Ok(v)
@@ -224,7 +323,9 @@ impl Settings {
                 _ => Err(format!("'{n}' must be an integer")),
             }
         };
-        let s = |n: &str| -> Result<String, String> { Ok(get(n)?.as_str().unwrap_or_default().to_string()) };
+        let s = |n: &str| -> Result<String, String> {
+            Ok(get(n)?.as_str().unwrap_or_default().to_string())
+        };
         let b = |n: &str| -> Result<bool, String> { Ok(get(n)?.as_bool().unwrap_or_default()) };
         Ok(Self {
             frame_id: s("frame_id")?,
@@ -236,7 +337,11 @@ impl Settings {
             input_timeout: f("input_timeout")?,
             stale_decay_time: f("stale_decay_time")?,
             warn_interval: f("warn_interval")?,
-            marker_color: if s("marker_color")? == "pennation" { MarkerColor::Pennation } else { MarkerColor::Activation },
+            marker_color: if s("marker_color")? == "pennation" {
+                MarkerColor::Pennation
+            } else {
+                MarkerColor::Activation
+            },
             marker_max_fibres: i("marker_max_fibres")?,
             marker_samples: i("marker_samples")?.max(2),
             demo: b("demo")?,
@@ -249,7 +354,10 @@ impl Settings {
             shm_root_path: s("shm.root_path")?,
             reset_service_mapping: s("reset_service_mapping")?,
             model: s("model")?,
-            use_sim_time: m.get("use_sim_time").and_then(|v| v.as_bool()).unwrap_or(false),
+            use_sim_time: m
+                .get("use_sim_time")
+                .and_then(|v| v.as_bool())
+                .unwrap_or(false),
         })
     }
 
@@ -258,8 +366,10 @@ impl Settings {
     pub fn initial_values(
         overrides: &BTreeMap<String, ParamValue>,
     ) -> Result<(BTreeMap<String, ParamValue>, Vec<String>), String> {
-        let mut m: BTreeMap<String, ParamValue> =
-            declarations().into_iter().map(|d| (d.name.to_string(), d.default)).collect();
+        let mut m: BTreeMap<String, ParamValue> = declarations()
+            .into_iter()
+            .map(|d| (d.name.to_string(), d.default))
+            .collect();
         m.insert("use_sim_time".into(), ParamValue::Bool(false));
         let mut unknown = Vec::new();
         for (k, v) in overrides {
@@ -277,7 +387,7 @@ impl Settings {
 /// The demo excitation pattern at time `t` (s): a 1 s ramp up, a hold, a 1 s ramp down and a rest,
 /// repeating every `period` s, peaking at `max`.
 pub fn demo_excitation(t: f64, period: f64, max: f64) -> f64 {
-    if !(period > 0.0) || !t.is_finite() {
+    if period.is_nan() || period <= 0.0 || !t.is_finite() {
         return 0.0;
     }
     let x = (t.rem_euclid(period)) / period; // [0, 1)
@@ -305,7 +415,10 @@ mod tests {
         let mut o = BTreeMap::new();
         o.insert("state_rate".to_string(), ParamValue::Integer(500));
         o.insert("bogus".to_string(), ParamValue::Bool(true));
-        o.insert("marker_color".to_string(), ParamValue::String("pennation".into()));
+        o.insert(
+            "marker_color".to_string(),
+            ParamValue::String("pennation".into()),
+        );
         let (m, unknown) = Settings::initial_values(&o).unwrap();
         assert_eq!(unknown, vec!["bogus".to_string()]);
         let s = Settings::from_map(&m).unwrap();
@@ -323,7 +436,10 @@ mod tests {
         assert!(check("marker_color", &ParamValue::String("green".into())).is_err());
         assert!(check("nope", &ParamValue::Bool(true)).is_err());
         assert!(check("use_sim_time", &ParamValue::Integer(1)).is_err());
-        assert_eq!(check("input_timeout", &ParamValue::Integer(2)).unwrap(), ParamValue::Double(2.0));
+        assert_eq!(
+            check("input_timeout", &ParamValue::Integer(2)).unwrap(),
+            ParamValue::Double(2.0)
+        );
     }
 
     #[test]

@@ -17,7 +17,8 @@
 //!   behind before it opens the service, so a restart after SIGKILL works.
 //! * `max_subscribers` is fixed by the publisher; one consumer too many gets
 //!   [`ShmError::TooManyConsumers`], the others are unaffected.
-//! * [`ShmPublisher::publish`] fills the frame in place and does not allocate.
+//! * [`ShmPublisher::publish`] fills the frame in place (`loan_slice_uninit`);
+//!   its only heap allocation is iceoryx2 0.10's own ~100-byte handle per loan.
 //!
 //! # Integration in the node (two lines)
 //!
@@ -255,6 +256,31 @@ impl ShmConfig {
         Ok(())
     }
 
+    /// Checks that iceoryx2's event socket path (`<root>/<prefix><id>.event`)
+    /// fits a Unix socket address (107 bytes); consumers cannot listen otherwise.
+    pub fn check_socket_path_len(&self) -> Result<(), ShmError> {
+        const SUN_PATH_MAX: usize = 107;
+        const ID_AND_SUFFIX: usize = 39 + ".event".len(); // u128 in decimal
+        let root = self
+            .root_path
+            .as_ref()
+            .map(|r| r.to_string_lossy().trim_end_matches('/').len() + 1)
+            .unwrap_or("/tmp/iceoryx2/".len());
+        let prefix = self.prefix.as_ref().map(|p| p.len()).unwrap_or(5);
+        let len = root + prefix + ID_AND_SUFFIX;
+        if len > SUN_PATH_MAX {
+            return Err(ShmError::InvalidConfig {
+                field: "root_path",
+                reason: format!(
+                    "root path ({root} bytes) + prefix ({prefix} bytes) too long: iceoryx2's \
+                     event socket path would be up to {len} bytes, the limit is {SUN_PATH_MAX}; \
+                     use a shorter root path"
+                ),
+            });
+        }
+        Ok(())
+    }
+
     /// The iceoryx2 configuration (default config with prefix and root path applied).
     pub fn iceoryx_config(&self) -> Result<iceoryx2::config::Config, ShmError> {
         use iceoryx2::prelude::*;
@@ -407,6 +433,13 @@ mod tests {
     }
 
     #[test]
+    fn ports_are_send() {
+        fn send<T: Send>() {}
+        send::<ShmPublisher>();
+        send::<ShmSubscriber>();
+    }
+
+    #[test]
     fn config_validation() {
         let mut c = ShmConfig::new("x");
         assert!(c.validate().is_ok());
@@ -421,5 +454,16 @@ mod tests {
         c.history = 0;
         c.max_subscribers = 0;
         assert!(c.validate().is_err());
+        c.prefix = Some("myotest12345_0_".into());
+        c.root_path = Some("/tmp/myotest12345_0_iox2".into());
+        assert!(c.check_socket_path_len().is_ok());
+        c.root_path = Some("/tmp/pytest-of-root/pytest-12/test_node_shm_frames0/iox2".into());
+        assert!(matches!(
+            c.check_socket_path_len(),
+            Err(ShmError::InvalidConfig {
+                field: "root_path",
+                ..
+            })
+        ));
     }
 }

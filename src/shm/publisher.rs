@@ -70,6 +70,9 @@ impl ShmPublisher {
     /// creates the frame service and its event service and a publisher sized for `layout`.
     pub fn new(config: &ShmConfig, layout: &ShmLayout) -> Result<Self, ShmError> {
         config.validate()?;
+        if let Err(e) = config.check_socket_path_len() {
+            log::warn!("shm: {e} (consumers will fail to connect)");
+        }
         let service = config.service_name.clone();
         let name = config.iceoryx_service_name()?;
         let node = config.node("myolattice", true)?;

@@ -149,6 +149,7 @@ impl ShmSubscriber {
     /// frame's layout and reports [`ShmError::LayoutChanged`] when it changes.
     /// Only the prefix, root path and node name of `config` are used.
     pub fn new(config: &ShmConfig, expected: Option<&ShmLayout>) -> Result<Self, ShmError> {
+        config.check_socket_path_len()?;
         let service_name = config.service_name.clone();
         let name = config.iceoryx_service_name()?;
         let node = config.node("myolattice_consumer", true)?;

@@ -36,6 +36,7 @@ def read_fibres(path):
         return list(csv.DictReader(f))
 
 
+@pytest.mark.filterwarnings("ignore:The balance properties")
 def test_seeds_equal_scipy_unscrambled_sobol(tmp_path):
     n = 200
     run("measure", "--fibres", n, "--no-plots", "-o", tmp_path)

@@ -26,10 +26,10 @@ ROOT = Path(os.environ.get("MYOLATTICE_ROOT", Path(__file__).resolve().parents[2
 BIN = Path(os.environ.get("MYOLATTICE_BIN", ROOT / "target" / "release" / "myolattice"))
 
 STATE_TOPICS = {
-    "/lattice": "myolattice/msg/ControlLattice",
+    "/control_lattice": "myolattice/msg/ControlLattice",
     "/fibre_states": "myolattice/msg/FibreStates",
     "/muscle_state": "myolattice/msg/MuscleState",
-    "/tendon_wrench": "geometry_msgs/msg/WrenchStamped",
+    "/tendon_force": "geometry_msgs/msg/WrenchStamped",
 }
 
 
@@ -126,6 +126,13 @@ def check_against_csv(bag: Path, csv_dir: Path):
         name, enc, menc, md, count = chans[topic]
         assert (name, enc, menc, count) == (ty, "ros2msg", "cdr", n)
         assert "offered_qos_profiles" in md
+    # RIHS01 type hashes equal rosbags' own computation (metadata.yaml and MCAP channel metadata).
+    store = typestore()
+    for t in meta["topics_with_message_count"]:
+        tm = t["topic_metadata"]
+        expected = store.hash_rihs01(tm["type"])
+        assert tm["type_description_hash"] == expected, tm["name"]
+        assert chans[tm["name"]][3]["topic_type_hash"] == expected, tm["name"]
     meta_counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
     assert meta_counts["/muscle_state"] == n
 
@@ -144,7 +151,7 @@ def check_against_csv(bag: Path, csv_dir: Path):
             assert m.muscle_tendon_length == r["muscle_tendon_length"]
             assert m.kinetic_energy == r["kinetic_energy"] and m.potential_energy == r["potential_energy"]
             assert math.isclose(m.tendon_force, math.sqrt(r["fx"] ** 2 + r["fy"] ** 2 + r["fz"] ** 2), rel_tol=1e-15)
-        for i, (_, m) in enumerate(reader_msgs["/tendon_wrench"]):
+        for i, (_, m) in enumerate(reader_msgs["/tendon_force"]):
             assert (m.wrench.force.x, m.wrench.force.y, m.wrench.force.z) == (ms[i]["fx"], ms[i]["fy"], ms[i]["fz"])
             assert (m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z) == (0.0, 0.0, 0.0)
         by_stamp = {}
@@ -157,7 +164,7 @@ def check_against_csv(bag: Path, csv_dir: Path):
         lat_by = {}
         for r in lat:
             lat_by.setdefault(int(r["stamp_ns"]), []).append(r)
-        for t, m in reader_msgs["/lattice"]:
+        for t, m in reader_msgs["/control_lattice"]:
             rows = lat_by[t]
             assert len(m.points) == len(rows)
             assert [(p.x, p.y, p.z) for p in m.points] == [(r["x"], r["y"], r["z"]) for r in rows]
@@ -190,6 +197,13 @@ def write_input_bag(bag: Path, commands):
             w.write(conn, t, store.serialize_cdr(msg, Cmd.__msgtype__))
             arr = Arr(layout=Layout(dim=[], data_offset=0), data=np.array(values if not names else values[:1], dtype=np.float64))
             w.write(conn2, t, store.serialize_cdr(arr, Arr.__msgtype__))
+        # Raw EMG: 1 kHz, blocks of 20 samples, one channel: sin(0.05 n).
+        conn3 = w.add_connection("/emg", Arr.__msgtype__, typestore=store)
+        Dim = store.types["std_msgs/msg/MultiArrayDimension"]
+        for b in range(25):
+            n = np.arange(b * 20, b * 20 + 20)
+            arr = Arr(layout=Layout(dim=[Dim(label="samples", size=20, stride=20)], data_offset=0), data=np.sin(0.05 * n))
+            w.write(conn3, b * 20_000_000, store.serialize_cdr(arr, Arr.__msgtype__))
 
 
 # ----------------------------------------------------------------- pytest
@@ -207,26 +221,54 @@ def _simulate(*args):
     return r
 
 
-def test_simulated_bag_reads_identically_with_rosbags_and_mcap(tmp_path):
+def test_simulated_bag_equals_simulate_csv_with_rosbags_and_mcap(tmp_path):
+    """`simulate --bag`: both independent readers decode what state.csv and
+    fibres.csv (the same run) hold, value for value."""
     bag = tmp_path / "run"
-    _simulate("--duration", "0.05", "--excitation", "0.5", "--bag", bag)
+    out = tmp_path / "out"
+    _simulate("--duration", "0.05", "--constant", "0.5", "-o", out, "--bag", bag)
     check_metadata(bag)
     rb, types, counts = read_rosbags(bag)
     mc, chans = read_mcap(bag)
     n = counts["/muscle_state"]
     assert n > 0
+    store = typestore()
     for topic, ty in STATE_TOPICS.items():
         assert types[topic] == ty
         assert len(rb[topic]) == len(mc[topic]) == n
         assert chans[topic][0] == ty and chans[topic][1] == "ros2msg"
+        assert chans[topic][3]["topic_type_hash"] == store.hash_rihs01(ty)
+    state = load_csv(out / "state.csv")[1:]  # row 0 is the state at rest, before any step
+    assert len(state) == n
     times = [t for t, _ in rb["/muscle_state"]]
     assert times == sorted(times) and len(set(times)) == n
-    for (_, a), (_, b) in zip(rb["/muscle_state"], mc["/muscle_state"]):
-        assert a.step == b.step and a.volume == b.volume and a.tendon_force == b.tendon_force
-        assert all(math.isfinite(x) for x in (a.volume, a.tendon_force, a.mean_activation))
-    for _, m in rb["/fibre_states"]:
-        assert len(m.length) == len(m.activation) == len(m.pennation) > 0
-        assert np.all(np.isfinite(m.length)) and np.all((m.activation >= 0) & (m.activation <= 1))
+    for k, ((t, a), (_, b), row) in enumerate(zip(rb["/muscle_state"], mc["/muscle_state"], state)):
+        assert t == round(row["time"] * 1e9) == stamp_ns(a.header)
+        assert a.time == b.time == row["time"]
+        assert (a.force.x, a.force.y, a.force.z) == (row["force_x"], row["force_y"], row["force_z"])
+        assert (b.force.x, b.force.y, b.force.z) == (row["force_x"], row["force_y"], row["force_z"])
+        assert a.tendon_force == b.tendon_force == row["force"]
+        assert a.volume == b.volume == row["volume"] and a.volume_error == row["volume_error"]
+        assert a.muscle_tendon_length == row["muscle_tendon_length"]
+        assert a.kinetic_energy == row["kinetic_energy"] and a.potential_energy == row["potential_energy"]
+        assert math.isclose(a.mean_activation, row["mean_activation"], rel_tol=1e-12, abs_tol=1e-15)
+        assert a.step == k + 1
+    fib = {}
+    with open(out / "fibres.csv", newline="") as f:
+        for r in csv.DictReader(f):
+            fib.setdefault(float(r["time"]), []).append(r)
+    for (_, a), (_, b) in zip(rb["/fibre_states"], mc["/fibre_states"]):
+        assert len(a.length) == len(a.activation) == len(a.pennation) > 0
+        assert list(a.length) == list(b.length) and list(a.activation) == list(b.activation)
+    for (t, a), row in zip(rb["/fibre_states"], state):
+        rows = fib[row["time"]]
+        assert list(a.length) == [float(r["length"]) for r in rows]
+        assert list(a.activation) == [float(r["activation"]) for r in rows]
+        assert list(a.excitation) == [float(r["excitation"]) for r in rows]
+        assert list(a.active_force) == [float(r["active_force"]) for r in rows]
+        assert np.allclose(np.degrees(a.pennation), [float(r["pennation_deg"]) for r in rows], rtol=1e-13, atol=0)
+    for _, m in rb["/activation"]:
+        assert list(m.excitation) == [0.5] * len(m.excitation)
 
 
 def test_rosbags_written_activation_bag_drives_the_model(tmp_path):
@@ -234,13 +276,17 @@ def test_rosbags_written_activation_bag_drives_the_model(tmp_path):
     cmds = [(0, [], [0.0]), (10_000_000, [], [1.0]), (30_000_000, [], [0.25])]
     write_input_bag(inp, cmds)
     out = tmp_path / "out"
-    _simulate("--duration", "0.05", "--input-bag", inp, "--input-topic", "/activation", "--bag", out)
+    _simulate("--duration", "0.05", "-o", tmp_path / "csv", "--input-bag", inp, "--input-topic", "/activation", "--bag", out)
     rb, _, _ = read_rosbags(out)
     applied = [(t, list(m.excitation)) for t, m in rb["/activation"]]
     assert applied, "the output bag records the applied excitation"
+    dt = applied[1][0] - applied[0][0]
+    at = lambda t: [c[2][0] for c in cmds if c[0] <= t + 1][-1]
+    # The excitation of a step is the command in force at its start or its end
+    # (the stamp is the end), depending on where the loop samples the input.
     for t, e in applied:
-        expected = [c[2][0] for c in cmds if c[0] <= t + 1][-1]
-        assert all(v == expected for v in e), (t, e, expected)
+        assert len(set(e)) == 1 and e[0] in (at(t), at(t - dt)), (t, e)
+    assert {e[0] for _, e in applied} == {0.0, 1.0, 0.25}
 
 
 if __name__ == "__main__":

@@ -62,6 +62,9 @@ class Sandbox:
             try:
                 return m.ShmConsumer(self.service, prefix=self.prefix, root_path=str(self.root), **kw)
             except iox2.PublishSubscribeOpenError:
+                for p in self.procs:
+                    if p.poll() not in (None, 0):
+                        pytest.fail(f"publisher exited with {p.returncode}: {p.stderr.read()}")
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.01)
@@ -120,7 +123,9 @@ def test_frames_equal_the_published_states(sandbox, tmp_path, source, n):
     ``soleus`` steps the bundled soleus muscle (real simulation output)."""
     log = tmp_path / "published.jsonl"
     extra = ["--soleus"] if source == "soleus" else []
-    pub = sandbox.publisher("--frames", n, "--rate", 1000, "--wait-subscribers", 1, "--torques", 3, *extra, log=log)
+    # 256-frame buffer: no loss even on a loaded test machine
+    pub = sandbox.publisher("--frames", n, "--rate", 1000, "--wait-subscribers", 1, "--torques", 3,
+                            "--buffer", 256, *extra, log=log)
     consumer = sandbox.consumer()
     frames, latencies = [], []
     try:

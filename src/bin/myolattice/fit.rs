@@ -53,7 +53,11 @@ fn parse_lattice(s: &str) -> Result<[usize; 3], String> {
             .parse()
             .map_err(|_| format!("'{p}' in '{s}' is not a positive integer"))?;
         if out[i] < 2 {
-            return Err(format!("lattice size {} along {} must be at least 2", out[i], ['u', 'v', 'w'][i]));
+            return Err(format!(
+                "lattice size {} along {} must be at least 2",
+                out[i],
+                ['u', 'v', 'w'][i]
+            ));
         }
     }
     Ok(out)
@@ -72,7 +76,11 @@ fn parse_faces(s: &str) -> Result<Faces, String> {
             "V1" => Face::V1,
             "W0" => Face::W0,
             "W1" => Face::W1,
-            other => return Err(format!("unknown face '{other}' (use U0,U1,V0,V1,W0,W1 or none)")),
+            other => {
+                return Err(format!(
+                    "unknown face '{other}' (use U0,U1,V0,V1,W0,W1 or none)"
+                ))
+            }
         };
         if !out.contains(&face) {
             out.push(face);
@@ -89,7 +97,10 @@ pub fn run(args: FitArgs) -> Result<()> {
             format!(
                 "{}: no region '{r}' (regions: {})",
                 args.fibres.display(),
-                sets.iter().map(|s| s.region.as_str()).collect::<Vec<_>>().join(", ")
+                sets.iter()
+                    .map(|s| s.region.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )
         })?,
         None if sets.len() == 1 => &sets[0],
@@ -97,7 +108,10 @@ pub fn run(args: FitArgs) -> Result<()> {
             "{}: the file holds {} regions ({}); choose one with --region",
             args.fibres.display(),
             sets.len(),
-            sets.iter().map(|s| s.region.as_str()).collect::<Vec<_>>().join(", ")
+            sets.iter()
+                .map(|s| s.region.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     };
     let degrees = [args.degree; 3];

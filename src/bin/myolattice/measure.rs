@@ -5,7 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use myolattice::architecture::{measure_fibres, sobol_seeds, streamline, FibreMeasure, FibreSummary};
+use myolattice::architecture::{
+    measure_fibres, sobol_seeds, streamline, FibreMeasure, FibreSummary,
+};
 use myolattice::model::MuscleModel;
 use myolattice::plot::{self, Series, View};
 
@@ -58,8 +60,11 @@ pub fn run(args: MeasureArgs) -> Result<()> {
     let mut regions: BTreeMap<String, serde_json::Value> = BTreeMap::new();
     let mut lines = Vec::new();
     let mut colours = Vec::new();
+    // volume-weighted means over the models: (Σ V·mean, Σ V) for length, U0, U1
+    let mut weighted = [0.0f64; 3];
     for (source, model) in &models {
-        let m = measure_fibres(&model.solid, &seeds).with_context(|| format!("measuring {source}"))?;
+        let m =
+            measure_fibres(&model.solid, &seeds).with_context(|| format!("measuring {source}"))?;
         for f in &m {
             let _ = writeln!(
                 csv,
@@ -75,6 +80,9 @@ pub fn run(args: MeasureArgs) -> Result<()> {
         }
         let s = FibreSummary::of(&m);
         let volume = model.solid.volume();
+        weighted[0] += volume * s.length_m.mean;
+        weighted[1] += volume * s.pennation_start_deg.mean;
+        weighted[2] += volume * s.pennation_end_deg.mean;
         regions.insert(
             model.region.clone(),
             serde_json::json!({
@@ -100,8 +108,17 @@ pub fn run(args: MeasureArgs) -> Result<()> {
             s.pennation_end_deg.mean,
             s.pennation_end_deg.sd
         );
-        for (f, seed) in m.iter().zip(&seeds).take(args.render_fibres.min(args.fibres)) {
-            lines.push(streamline(&model.solid, seed[0], seed[1], args.samples.max(2)));
+        for (f, seed) in m
+            .iter()
+            .zip(&seeds)
+            .take(args.render_fibres.min(args.fibres))
+        {
+            lines.push(streamline(
+                &model.solid,
+                seed[0],
+                seed[1],
+                args.samples.max(2),
+            ));
             colours.push(0.5 * (f.pennation_start + f.pennation_end).to_degrees());
         }
         all.extend(m);
@@ -119,10 +136,16 @@ pub fn run(args: MeasureArgs) -> Result<()> {
             "fibre_length_m": s.length_m,
             "pennation_start_deg": s.pennation_start_deg,
             "pennation_end_deg": s.pennation_end_deg,
+            "volume_weighted_mean": {
+                "fibre_length_m": weighted[0] / total_volume,
+                "pennation_start_deg": weighted[1] / total_volume,
+                "pennation_end_deg": weighted[2] / total_volume,
+            },
         },
     });
     let csv_path = args.output.join("fibres.csv");
-    std::fs::write(&csv_path, csv).with_context(|| format!("cannot write {}", csv_path.display()))?;
+    std::fs::write(&csv_path, csv)
+        .with_context(|| format!("cannot write {}", csv_path.display()))?;
     let json_path = args.output.join("summary.json");
     std::fs::write(&json_path, serde_json::to_string_pretty(&summary)?)
         .with_context(|| format!("cannot write {}", json_path.display()))?;
@@ -150,8 +173,14 @@ pub fn run(args: MeasureArgs) -> Result<()> {
             "pennation (deg)",
             "fibre length (mm)",
             &[
-                Series { name: "pennation at U0", points: &sp },
-                Series { name: "pennation at U1", points: &ep },
+                Series {
+                    name: "pennation at U0",
+                    points: &sp,
+                },
+                Series {
+                    name: "pennation at U1",
+                    points: &ep,
+                },
             ],
         )?;
         plot::render_polylines(
@@ -160,15 +189,21 @@ pub fn run(args: MeasureArgs) -> Result<()> {
             &lines,
             &colours,
             "pennation (deg)",
-            View { azimuth_deg: args.azimuth, elevation_deg: args.elevation },
+            View {
+                azimuth_deg: args.azimuth,
+                elevation_deg: args.elevation,
+            },
             1e3,
             "mm",
         )?;
     }
     println!(
-        "all: {} fibres; total volume {:.2} cm^3; wrote {}",
+        "all: {} fibres; total volume {:.2} cm^3; volume-weighted fibre length {:.2} mm, pennation U0 {:.2}°, U1 {:.2}°; wrote {}",
         all.len(),
         total_volume * 1e6,
+        weighted[0] / total_volume * 1e3,
+        weighted[1] / total_volume,
+        weighted[2] / total_volume,
         args.output.display()
     );
     Ok(())

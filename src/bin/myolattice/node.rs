@@ -7,8 +7,10 @@ use std::path::PathBuf;
 /// Everything from `--ros-args` on is ROS's: `-r from:=to` (incl. `__ns`, `__node`),
 /// `-p name:=value`, `--params-file FILE`; end the section with `--`.
 #[derive(Debug, Args)]
-#[command(after_help = "ROS arguments: --ros-args [-r from:=to]... [-p name:=value]... [--params-file FILE]... [--]\n\
-Environment: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST or ROS_LOCALHOST_ONLY=1 (loopback only), RUST_LOG.")]
+#[command(
+    after_help = "ROS arguments: --ros-args [-r from:=to]... [-p name:=value]... [--params-file FILE]... [--]\n\
+Environment: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST or ROS_LOCALHOST_ONLY=1 (loopback only), RUST_LOG."
+)]
 pub struct NodeArgs {
     /// Model file (.yaml/.json); default: the bundled soleus.
     #[arg(long)]
@@ -54,7 +56,10 @@ pub fn run(args: NodeArgs) -> anyhow::Result<()> {
     let raw: Vec<String> = std::env::args().skip(1).collect();
     let (_, ros_args) = myolattice::ros::args::RosArgs::split(raw)?;
     if !args.ros.is_empty() && args.ros.first().map(String::as_str) != Some("--ros-args") {
-        anyhow::bail!("unexpected argument '{}' (ROS arguments start with --ros-args)", args.ros[0]);
+        anyhow::bail!(
+            "unexpected argument '{}' (ROS arguments start with --ros-args)",
+            args.ros[0]
+        );
     }
     let opts = myolattice::ros::NodeRunOptions {
         backend: myolattice::ros::backend::BackendSpec {

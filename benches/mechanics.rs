@@ -1,0 +1,49 @@
+//! Steps per second of the mechanics: the bundled soleus at 1 ms steps with everything on
+//! (volume preservation, aponeurosis, Hill fibres, activation dynamics), and scaling with
+//! lattice size on a pennate block.
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use myolattice::mechanics::{MechanicsConfig, Muscle};
+use myolattice::model::MuscleModel;
+use myolattice::spline::BSplineSolid;
+use nalgebra::Vector3;
+
+fn soleus(c: &mut Criterion) {
+    let mut m = Muscle::bundled_soleus();
+    m.set_excitation(1.0);
+    for _ in 0..300 {
+        m.step().unwrap(); // settle into the contracted state
+    }
+    let mut g = c.benchmark_group("mechanics");
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("soleus_step_1ms_full_activation", |b| {
+        b.iter(|| {
+            m.step().unwrap();
+        })
+    });
+    g.finish();
+}
+
+fn scaling(c: &mut Criterion) {
+    let mut g = c.benchmark_group("mechanics_scaling");
+    g.throughput(Throughput::Elements(1));
+    for size in [[4, 4, 6], [5, 5, 8], [6, 6, 10], [8, 8, 14]] {
+        let solid = BSplineSolid::from_box(size, [3, 3, 3], Vector3::zeros(), Vector3::new(1.0, 1.0, 1.0));
+        let tilt = 30f64.to_radians();
+        let solid = solid.map_points(|p| Vector3::new(p.x * 0.018, p.y * 0.06, p.z * 0.25 + p.x * 0.018 / tilt.tan()));
+        let model = MuscleModel::new("block", "posterior", solid);
+        let mut cfg = MechanicsConfig::default();
+        cfg.insertion.fixed_faces.clear();
+        let mut m = Muscle::new(&model, &cfg).unwrap();
+        m.set_excitation(0.5);
+        let label = format!("{}x{}x{}", size[0], size[1], size[2]);
+        g.bench_with_input(BenchmarkId::new("block_step", label), &size, |b, _| {
+            b.iter(|| {
+                m.step().unwrap();
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, soleus, scaling);
+criterion_main!(benches);

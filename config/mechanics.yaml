@@ -1,0 +1,36 @@
+# myolattice mechanics configuration: every physical parameter, SI units.
+# All fields are optional; omitted ones take these defaults. Load with
+#   myolattice simulate --config config/mechanics.yaml ...
+dt: 0.001                     # time step (s)
+density: 1060.0               # muscle density (kg/m^3); masses are lumped per spatial point
+gravity: [0.0, 0.0, 0.0]      # gravity (m/s^2) in the model frame; zero = off
+specific_tension: 300000.0    # specific tension (Pa): F_max of a fibre = this x its PCSA share (V_f / L_opt)
+max_contraction_velocity: 10.0  # v_max in optimal fibre lengths per second
+fibre_damping: 0.01           # OpenSim fiber_damping: damping force F_max * beta * v/(v_max L_opt)
+mass_damping: 20.0            # mass-proportional damping rate (1/s)
+activation:                   # De Groote first-order activation dynamics
+  tau_activation: 0.015       # (s)
+  tau_deactivation: 0.060     # (s)
+  smoothing_b: 0.1            # steepness of the activation/deactivation switch (OpenSim's code value)
+  min_activation: 0.01        # floor of activation (OpenSim's default)
+tissue:                       # viscoelastic connective-tissue links between spatial points
+  youngs_modulus: 1000000.0   # (Pa); each of the six link families stores 1/2 E eps^2 V0 under uniform strain
+  damping_time: 0.005         # (s): link damping c = k * this
+volume:                       # volume preservation F = -k (V - V0) grad V, k = bulk_modulus / V0 (Eq. 5)
+  enabled: true
+  bulk_modulus: 1.0e9         # (Pa)
+aponeurosis:                  # elastic sheet on the model's aponeurosis faces (not the fixed origin face)
+  enabled: true
+  youngs_modulus: 2.0e8       # in-plane modulus (Pa); ~ 600x the tissue network
+  thickness: 0.0005           # (m)
+  damping_time: 0.002         # (s)
+insertion:                    # boundary condition at the insertion's tendon edge
+  mode: isometric             # isometric | prescribed | tendon
+  tendon_edge: W1             # edge of the insertion face where the tendon leaves (W1 = distal for the bundled soleus)
+  tendon_stiffness: 200000.0  # (N/m), tendon mode
+  fixed_faces: []             # faces held fixed with the origin face (e.g. [W0] to pin a proximal end to bone)
+  trajectory: []              # [[time s, muscle-tendon length change m], ...], linear; prescribed and tendon modes
+groups: []                    # excitation groups by (v, w) ranges; empty = one group named after the region
+# groups:
+#   - {name: medial, v: [0.0, 0.5], w: [0.0, 1.0]}
+#   - {name: lateral, v: [0.5, 1.0], w: [0.0, 1.0]}

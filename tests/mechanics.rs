@@ -1,0 +1,220 @@
+//! Validation of the mechanics on the bundled soleus (issue 4, point 9).
+
+use myolattice::mechanics::{InsertionMode, MechanicsConfig, Muscle, MuscleState, StepError};
+use myolattice::model::MuscleModel;
+
+fn mean(s: &MuscleState, f: impl Fn(&myolattice::mechanics::FibreState) -> f64) -> f64 {
+    s.fibres.iter().map(f).sum::<f64>() / s.fibres.len() as f64
+}
+
+/// Runs `steps` steps at excitation `e`; returns the largest |relative volume error| seen
+/// and the step error that stopped the run early, if any.
+fn run(m: &mut Muscle, e: f64, steps: usize) -> (f64, Option<StepError>) {
+    m.set_excitation(e);
+    let mut worst: f64 = 0.0;
+    for _ in 0..steps {
+        match m.step() {
+            Ok(s) => worst = worst.max(s.volume_error.abs()),
+            Err(err) => return (worst, Some(err)),
+        }
+    }
+    (worst, None)
+}
+
+#[test]
+fn volume_is_preserved_through_maximal_isometric_contraction() {
+    let model = MuscleModel::bundled_soleus();
+    let mut on = Muscle::new(&model, &MechanicsConfig::default()).unwrap();
+    let (err_on, fail) = run(&mut on, 1.0, 500);
+    assert!(fail.is_none(), "{fail:?}");
+    println!("max relative volume error with preservation: {err_on:.3e}");
+    assert!(err_on <= 1e-3, "volume error {err_on} above the 0.1 % aim");
+
+    let mut cfg = MechanicsConfig::default();
+    cfg.volume.enabled = false;
+    let mut off = Muscle::new(&model, &cfg).unwrap();
+    // without the volume force the muscle may collapse; compare over the same window up to the stop
+    let (err_off, fail_off) = run(&mut off, 1.0, 500);
+    println!("max relative volume error without: {err_off:.3e} (stopped: {fail_off:?})");
+    assert!(err_off >= 10.0 * err_on, "off {err_off} vs on {err_on}");
+    // whatever happened, the rolled-back state is finite
+    assert!(off
+        .state()
+        .control_points
+        .iter()
+        .all(|p| p.iter().all(|c| c.is_finite())));
+}
+
+#[test]
+fn isometric_contraction_shortens_fibres_and_raises_pennation() {
+    let mut m = Muscle::bundled_soleus();
+    let rest = m.state().clone();
+    let (_, fail) = run(&mut m, 1.0, 400);
+    assert!(fail.is_none(), "{fail:?}");
+    let s = m.state();
+    let dl = mean(s, |f| f.length) / mean(&rest, |f| f.length) - 1.0;
+    let dp = (mean(s, |f| f.pennation) - mean(&rest, |f| f.pennation)).to_degrees();
+    println!(
+        "isometric MVC: fibre length {:.2} -> {:.2} mm ({:+.1} %), pennation {:.2} -> {:.2} deg ({:+.2} deg), tendon force {:.0} N",
+        mean(&rest, |f| f.length) * 1e3,
+        mean(s, |f| f.length) * 1e3,
+        dl * 100.0,
+        mean(&rest, |f| f.pennation).to_degrees(),
+        mean(s, |f| f.pennation).to_degrees(),
+        dp,
+        s.force.norm()
+    );
+    assert!(dl < -0.02, "fibres did not shorten: {dl}");
+    assert!(dp > 1.0, "pennation did not rise: {dp}");
+    // every fibre shortened, and the force points from the insertion towards the origin
+    let shortened = s.fibres.iter().zip(&rest.fibres).filter(|(a, b)| a.length < b.length).count();
+    println!("{shortened} of {} fibres shortened", s.fibres.len());
+    assert!(shortened * 10 >= s.fibres.len() * 8, "only {shortened} fibres shortened");
+    assert!(s.force.norm() > 100.0);
+}
+
+#[test]
+fn isometric_force_length_sweep_peaks_near_optimal_length() {
+    let model = MuscleModel::bundled_soleus();
+    let mut rows = Vec::new();
+    for dl_mm in [-3.0, 0.0, 4.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0] {
+        let mut cfg = MechanicsConfig::default();
+        cfg.insertion.mode = InsertionMode::Prescribed;
+        cfg.activation.min_activation = 0.0;
+        cfg.insertion.trajectory = vec![[0.0, 0.0], [0.2, dl_mm * 1e-3]];
+        let mut m = Muscle::new(&model, &cfg).unwrap();
+        let (_, fail) = run(&mut m, 0.0, 350);
+        assert!(fail.is_none(), "passive stretch {dl_mm} mm: {fail:?}");
+        let passive = m.state().force.dot(&-line(&m));
+        let (_, fail) = run(&mut m, 1.0, 350);
+        assert!(fail.is_none(), "contraction at {dl_mm} mm: {fail:?}");
+        let s = m.state();
+        let total = s.force.dot(&-line(&m));
+        let l_norm = s
+            .fibres
+            .iter()
+            .enumerate()
+            .map(|(i, f)| f.length / m.fibre_model(i).params().optimal_length)
+            .sum::<f64>()
+            / s.fibres.len() as f64;
+        rows.push((dl_mm, passive, total - passive, l_norm));
+    }
+    for r in &rows {
+        println!("MTL change {:+5.1} mm: passive {:7.1} N, active {:7.1} N, mean l/L_opt in contraction {:.3}", r.0, r.1, r.2, r.3);
+    }
+    let peak = rows.iter().max_by(|a, b| a.2.total_cmp(&b.2)).unwrap();
+    // the active force peaks where the contracting fibres sit near their optimal length
+    assert!((peak.3 - 1.0).abs() < 0.12, "peak at l/L_opt = {}", peak.3);
+    // and falls off on both sides of the sweep
+    assert!(rows.first().unwrap().2 < peak.2 && rows.last().unwrap().2 < peak.2);
+    // passive force rises with stretch
+    assert!(rows.windows(2).all(|w| w[1].1 >= w[0].1 - 1.0));
+}
+
+/// Unit vector from the origin to the insertion at rest (the line of action).
+fn line(m: &Muscle) -> nalgebra::Vector3<f64> {
+    // the force on the insertion points back towards the origin, so −F is along the line
+    let s = m.state();
+    let _ = s;
+    let model = m.model();
+    let size = model.solid.size();
+    let pts = model.solid.points();
+    let (nu, nv) = (size[0], size[1]);
+    let origin: nalgebra::Vector3<f64> = (0..size[1] * size[2])
+        .map(|t| pts[nu * t])
+        .sum::<nalgebra::Vector3<f64>>();
+    let ins: nalgebra::Vector3<f64> = (0..nv)
+        .map(|j| pts[nu - 1 + nu * (j + nv * (size[2] - 1))])
+        .sum::<nalgebra::Vector3<f64>>();
+    let d = ins / nv as f64 - origin / (size[1] * size[2]) as f64;
+    d / d.norm()
+}
+
+#[test]
+fn passive_damped_system_never_gains_energy() {
+    let model = MuscleModel::bundled_soleus();
+    let mut cfg = MechanicsConfig::default();
+    cfg.activation.min_activation = 0.0;
+    cfg.insertion.mode = InsertionMode::Tendon;
+    // the tendon's far end sits 8 mm beyond rest from t = 0: the muscle is released into a stretch
+    cfg.insertion.trajectory = vec![[0.0, 0.008]];
+    let mut m = Muscle::new(&model, &cfg).unwrap();
+    m.set_excitation(0.0);
+    let energy = |s: &MuscleState| s.kinetic_energy + s.potential_energy;
+    let mut prev = energy(m.state());
+    let start = prev;
+    let mut max_ke: f64 = 0.0;
+    for step in 0..800 {
+        let s = m.step().unwrap();
+        let e = energy(s);
+        max_ke = max_ke.max(s.kinetic_energy);
+        assert!(
+            e <= prev + 1e-9 * start.abs().max(1e-6),
+            "energy rose at step {step}: {prev} -> {e}"
+        );
+        prev = e;
+    }
+    println!("passive release: energy {start:.4e} J -> {prev:.4e} J, peak kinetic {max_ke:.3e} J");
+    assert!(prev < start, "nothing moved");
+}
+
+#[test]
+fn blow_up_is_reported_and_rolled_back() {
+    let model = MuscleModel::bundled_soleus();
+    let mut cfg = MechanicsConfig::default();
+    cfg.insertion.mode = InsertionMode::Prescribed;
+    // an absurd jump: the insertion is pushed 15 cm through the muscle within one step
+    cfg.insertion.trajectory = vec![[0.0, 0.0], [0.001, -0.15]];
+    let mut m = Muscle::new(&model, &cfg).unwrap();
+    let before = m.state().clone();
+    let err = m.step().expect_err("an inverted lattice must be detected");
+    println!("{err}");
+    assert_eq!(
+        m.state(),
+        &before,
+        "state must roll back to the last good step"
+    );
+    assert!(m
+        .state()
+        .fibres
+        .iter()
+        .all(|f| f.length.is_finite() && f.active_force.is_finite()));
+    m.reset();
+    assert_eq!(m.state().step, 0);
+}
+
+#[test]
+fn full_activation_at_one_millisecond_is_stable_and_deterministic() {
+    let go = || {
+        let mut m = Muscle::bundled_soleus();
+        let mut worst_det = f64::INFINITY;
+        for i in 0..300 {
+            m.set_excitation(if (i / 50) % 2 == 0 { 1.0 } else { 0.0 });
+            m.step().unwrap();
+            let solid = m.current_solid();
+            if i % 50 == 49 {
+                // sample det J across the deformed solid: no inversion anywhere
+                for a in 0..5 {
+                    for b in 0..5 {
+                        for c in 0..5 {
+                            let d = solid
+                                .eval_jacobian(a as f64 / 4.0, b as f64 / 4.0, c as f64 / 4.0)
+                                .1
+                                .determinant();
+                            worst_det = worst_det.min(d);
+                        }
+                    }
+                }
+            }
+        }
+        (m.state().clone(), worst_det)
+    };
+    let (a, det_a) = go();
+    let (b, _) = go();
+    assert!(det_a > 0.0, "det J = {det_a}");
+    assert_eq!(a, b, "same inputs must give bit-identical outputs");
+    assert!(a
+        .control_points
+        .iter()
+        .all(|p| p.iter().all(|c| c.is_finite())));
+}
