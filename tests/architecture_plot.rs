@@ -172,7 +172,7 @@ fn render_of_a_helix_bundle_keeps_equal_aspect() {
     .unwrap();
     let (w, h) = png_size(&p);
     assert_eq!(h, HEIGHT + 100);
-    assert!(w >= 600 && w <= 1800, "{w}");
+    assert!((600..=1800).contains(&w), "{w}");
     // viridis ends
     assert_eq!(viridis(0.0), plotters::style::RGBColor(68, 1, 84));
     assert_eq!(viridis(1.0), plotters::style::RGBColor(253, 231, 37));

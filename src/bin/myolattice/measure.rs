@@ -83,8 +83,16 @@ pub fn run(args: MeasureArgs) -> Result<()> {
         weighted[0] += volume * s.length_m.mean;
         weighted[1] += volume * s.pennation_start_deg.mean;
         weighted[2] += volume * s.pennation_end_deg.mean;
+        // one entry per model; a repeated region name is qualified by the model name
+        let mut key = model.region.clone();
+        if regions.contains_key(&key) {
+            key = format!("{} ({})", model.region, model.name);
+        }
+        while regions.contains_key(&key) {
+            key.push('\'');
+        }
         regions.insert(
-            model.region.clone(),
+            key,
             serde_json::json!({
                 "model": source,
                 "name": model.name,
