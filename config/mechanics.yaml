@@ -12,7 +12,8 @@ activation:                   # De Groote first-order activation dynamics
   tau_activation: 0.015       # (s)
   tau_deactivation: 0.060     # (s)
   smoothing_b: 0.1            # steepness of the activation/deactivation switch (OpenSim's code value)
-  min_activation: 0.01        # floor of activation (OpenSim's default)
+  min_activation: 0.01        # floor of activation (as OpenSim's Millard muscle; DeGroote's has none)
+  max_substep: 0.001          # largest RK4 sub-step of the activation ODE (s)
 tissue:                       # viscoelastic connective-tissue links between spatial points
   youngs_modulus: 1000000.0   # (Pa); each of the six link families stores 1/2 E eps^2 V0 under uniform strain
   damping_time: 0.005         # (s): link damping c = k * this

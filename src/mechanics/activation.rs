@@ -23,7 +23,7 @@
 //! defaults). So at the defaults `dt = 1 ms` is one RK4 step. Its error against
 //! a fine (1 µs) RK4 reference, worst case over a grid of `a, e ∈ [0.01, 1]`:
 //! 2.8e-6 with `b = 0.1` (3.1e-5 with `b = 10`); with `max_substep = 0.5 ms`
-//! 1.6e-7 (1.7e-6). Cost ≈ 0.13 µs per 1 ms step on this machine (0.26 µs with
+//! 1.6e-7 (1.7e-6). Cost ≈ 0.10 µs per 1 ms step on this machine (0.22 µs with
 //! two sub-steps). Each sub-step's result is clamped between its start value
 //! and `e`: the scheme never overshoots, so it is stable for any `dt` (for very
 //! long steps, once `|e − a|` has provably decayed below 1e-17 the result is `e`). The result is always in `[min_activation, 1]`.

@@ -1204,4 +1204,31 @@ mod tests {
         };
         assert_eq!(run(), run());
     }
+
+    #[test]
+    fn groups_take_their_own_excitation() {
+        let mut cfg = MechanicsConfig::default();
+        cfg.groups = vec![
+            crate::mechanics::GroupConfig { name: "medial".into(), v: [0.0, 0.5], w: [0.0, 1.0] },
+            crate::mechanics::GroupConfig { name: "lateral".into(), v: [0.5, 1.0], w: [0.0, 1.0] },
+        ];
+        let mut m = Muscle::new(&block(), &cfg).unwrap();
+        assert_eq!(m.group_names(), &["medial".to_string(), "lateral".to_string()]);
+        assert!(matches!(m.set_group_excitations(&[1.0]), Err(MechanicsError::GroupCount { expected: 2, got: 1, .. })));
+        m.set_group_excitations(&[1.0, 0.0]).unwrap();
+        for _ in 0..40 {
+            m.step().unwrap();
+        }
+        for (f, st) in m.state().fibres.iter().enumerate() {
+            let (v, _) = m.fibre_params(f);
+            if v < 0.5 {
+                assert!(st.activation > 0.5 && st.excitation == 1.0);
+            } else {
+                assert!(st.activation < 0.05 && st.excitation == 0.0);
+            }
+        }
+        assert!(m.set_group_excitation("nope", 1.0).is_err());
+        m.set_group_excitation("lateral", f64::NAN).unwrap();
+        assert_eq!(m.excitations()[1], 0.0);
+    }
 }

@@ -36,7 +36,7 @@ def test_cli_emg_matches_scipy(tmp_path):
     with open(inp, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["soleus"])
-        w.writerows([[repr(v)] for v in x])
+        w.writerows([[repr(float(v))] for v in x])
     out = tmp_path / "exc.csv"
     mvc = 0.3
     r = subprocess.run([str(BIN), "emg", inp, "--rate", str(fs), "--mvc", str(mvc), "-o", out], capture_output=True, text=True, timeout=120)

@@ -33,6 +33,8 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Write the Hill-type curves in use as CSV and PNG.
     Curves(curves::CurvesArgs),
+    /// Turn raw EMG (CSV) into envelope and excitation (CSV), as `simulate --emg` does.
+    Emg(simulate::EmgArgs),
     /// Run the ROS 2 node.
     Node(node::NodeArgs),
 }
@@ -48,6 +50,7 @@ fn main() -> std::process::ExitCode {
         Command::Measure(a) => measure::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Curves(a) => curves::run(a),
+        Command::Emg(a) => simulate::run_emg(a),
         Command::Node(a) => node::run(a),
     };
     match result {

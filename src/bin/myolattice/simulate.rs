@@ -1,10 +1,15 @@
-//! `myolattice simulate`: run the mechanics offline and write CSV, plots and (optionally) a bag.
+//! `myolattice simulate`: run the mechanics offline and write CSV, plots and (optionally) a bag,
+//! a VTK time series and PNG frames; `myolattice emg`: EMG CSV → envelope and excitation CSV.
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use myolattice::export::ColourBy;
 use myolattice::mechanics::{MechanicsConfig, Muscle, MuscleState};
 use myolattice::model::MuscleModel;
-use std::io::Write;
+use myolattice::{bag, emg, export};
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 /// Arguments of `myolattice simulate`.
 #[derive(Debug, Args)]
@@ -13,7 +18,8 @@ pub struct SimulateArgs {
     pub model: Option<PathBuf>,
     /// Excitation CSV: header `time` plus one column per excitation group (by name), or a single
     /// column `excitation` for all groups; values in [0,1], linearly interpolated in time.
-    #[arg(long, conflicts_with = "constant")]
+    /// Exactly one input source is needed: --excitation, --constant, --input-bag, --emg or --emg-bag.
+    #[arg(long)]
     pub excitation: Option<PathBuf>,
     /// Constant excitation in [0,1] for every group.
     #[arg(long)]
@@ -33,6 +39,110 @@ pub struct SimulateArgs {
     /// Also record a rosbag2 (MCAP) bag with the node's topics into this directory.
     #[arg(long)]
     pub bag: Option<PathBuf>,
+    /// Drive the model from activation commands in a rosbag2 (MCAP) bag (zero-order hold,
+    /// t = 0 at the bag's first message).
+    #[arg(long)]
+    pub input_bag: Option<PathBuf>,
+    /// Topic of --input-bag: myolattice/msg/ActivationCommand or std_msgs/msg/Float64MultiArray.
+    #[arg(long, default_value = "/activation")]
+    pub input_topic: String,
+    /// Drive the model from raw EMG in a CSV (header row, one column per channel, optional
+    /// `t`/`time`/`time_s` column): high-pass, rectification, envelope, MVC normalisation.
+    #[arg(long)]
+    pub emg: Option<PathBuf>,
+    /// Drive the model from raw EMG in a bag topic (std_msgs/msg/Float64MultiArray blocks).
+    #[arg(long)]
+    pub emg_bag: Option<PathBuf>,
+    /// Topic of --emg-bag.
+    #[arg(long, default_value = "/emg")]
+    pub emg_topic: String,
+    /// EMG sample rate (Hz); from the time column (CSV) or the log times (bag) when omitted.
+    #[arg(long)]
+    pub emg_rate: Option<f64>,
+    /// MVC envelope level in EMG units (excitation = envelope / MVC); the recording's maximum
+    /// envelope when omitted.
+    #[arg(long)]
+    pub mvc: Option<f64>,
+    /// Write a ParaView time series (series.pvd, frames/*.vtu, frames/*.vtp) into this directory.
+    #[arg(long)]
+    pub vtk_series: Option<PathBuf>,
+    /// Write a VTK frame every N steps (with --vtk-series; 0 = PNG renders only).
+    #[arg(long, default_value_t = 10)]
+    pub vtk_every: u64,
+    /// Times (s, comma separated) at which to render PNG frames into the --vtk-series directory.
+    #[arg(long, value_delimiter = ',')]
+    pub frames: Vec<f64>,
+    /// Fibre quantity colouring the PNG frames: activation, pennation, excitation, length or
+    /// active_force.
+    #[arg(long, value_parser = parse_colour_by)]
+    pub colour_by: Option<ColourBy>,
+}
+
+fn parse_colour_by(s: &str) -> Result<ColourBy, String> {
+    ColourBy::parse(s).ok_or_else(|| {
+        format!("`{s}`: expected activation, pennation, excitation, length or active_force")
+    })
+}
+
+/// Arguments of `myolattice emg`.
+#[derive(Debug, Args)]
+pub struct EmgArgs {
+    /// EMG CSV: header row, one numeric column per channel, optional `t`/`time`/`time_s` column.
+    pub input: PathBuf,
+    /// Sample rate (Hz); from the time column when omitted.
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// MVC envelope level in EMG units; the recording's maximum envelope when omitted.
+    #[arg(long)]
+    pub mvc: Option<f64>,
+    /// High-pass cutoff (Hz).
+    #[arg(long, default_value_t = 20.0)]
+    pub highpass: f64,
+    /// Envelope low-pass cutoff (Hz).
+    #[arg(long, default_value_t = 6.0)]
+    pub envelope: f64,
+    /// Output CSV: `time`, then `<channel>_envelope` and `<channel>_excitation` per channel.
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+/// Runs `myolattice emg`: the same causal chain `simulate --emg` and the node use.
+pub fn run_emg(a: EmgArgs) -> Result<()> {
+    let rec = emg::EmgRecording::read_csv(&a.input, a.rate, None)?;
+    let mut cfg = emg::EmgConfig::new(rec.sample_rate);
+    cfg.highpass_hz = a.highpass;
+    cfg.envelope_hz = a.envelope;
+    if let Some(m) = a.mvc {
+        cfg.mvc = emg::Mvc::Given(m);
+    }
+    cfg.validate()?;
+    let mvc = emg::write_excitation_csv(&rec, &cfg, &a.output)?;
+    let delay = cfg.envelope_delay()?;
+    println!(
+        "{}: {} channel(s), {} samples at {} Hz; MVC {:?}; envelope delay {:.1} ms",
+        a.output.display(),
+        rec.names.len(),
+        rec.channels.first().map_or(0, Vec::len),
+        rec.sample_rate,
+        mvc,
+        delay * 1e3
+    );
+    Ok(())
+}
+
+/// Where the excitation comes from (exactly one per run).
+enum Input<'a> {
+    Schedule(Schedule),
+    Replay(bag::replay::ActivationReplay<'a>),
+    Emg(emg::ExcitationTrack, Vec<usize>),
+}
+
+fn emg_track(rec: emg::EmgRecording, mvc: Option<f64>) -> Result<emg::ExcitationTrack> {
+    let mut cfg = emg::EmgConfig::new(rec.sample_rate);
+    if let Some(m) = mvc {
+        cfg.mvc = emg::Mvc::Given(m);
+    }
+    Ok(rec.to_excitation(&cfg)?)
 }
 
 /// Excitation schedule: times and one value per group at each time.
@@ -64,9 +174,13 @@ fn read_schedule(path: &Path, groups: &[String]) -> Result<Schedule> {
         .trim(csv::Trim::All)
         .from_path(path)
         .with_context(|| format!("cannot open {}", path.display()))?;
-    let headers = rdr.headers().with_context(|| format!("{}: cannot read header", path.display()))?.clone();
+    let headers = rdr
+        .headers()
+        .with_context(|| format!("{}: cannot read header", path.display()))?
+        .clone();
     let col = |name: &str| headers.iter().position(|h| h == name);
-    let time_col = col("time").with_context(|| format!("{}: missing column `time`", path.display()))?;
+    let time_col =
+        col("time").with_context(|| format!("{}: missing column `time`", path.display()))?;
     let cols: Vec<usize> = if let Some(c) = col("excitation") {
         vec![c; groups.len()]
     } else {
@@ -74,27 +188,47 @@ fn read_schedule(path: &Path, groups: &[String]) -> Result<Schedule> {
             .iter()
             .map(|g| {
                 col(g).with_context(|| {
-                    format!("{}: missing column `{g}` (give `excitation`, or one column per group: {})", path.display(), groups.join(", "))
+                    format!(
+                        "{}: missing column `{g}` (give `excitation`, or one column per group: {})",
+                        path.display(),
+                        groups.join(", ")
+                    )
                 })
             })
             .collect::<Result<_>>()?
     };
-    let mut s = Schedule { times: Vec::new(), values: Vec::new() };
+    let mut s = Schedule {
+        times: Vec::new(),
+        values: Vec::new(),
+    };
     for (r, rec) in rdr.records().enumerate() {
         let row = r + 2;
         let rec = rec.with_context(|| format!("{}: row {row}: malformed CSV", path.display()))?;
         let num = |c: usize, name: &str| -> Result<f64> {
-            let text = rec.get(c).with_context(|| format!("{}: row {row}: missing field `{name}`", path.display()))?;
-            let v: f64 = text.parse().with_context(|| format!("{}: row {row}, column `{name}`: `{text}` is not a number", path.display()))?;
+            let text = rec.get(c).with_context(|| {
+                format!("{}: row {row}: missing field `{name}`", path.display())
+            })?;
+            let v: f64 = text.parse().with_context(|| {
+                format!(
+                    "{}: row {row}, column `{name}`: `{text}` is not a number",
+                    path.display()
+                )
+            })?;
             if !v.is_finite() {
-                bail!("{}: row {row}, column `{name}`: {v} is not finite", path.display());
+                bail!(
+                    "{}: row {row}, column `{name}`: {v} is not finite",
+                    path.display()
+                );
             }
             Ok(v)
         };
         let t = num(time_col, "time")?;
         if let Some(&last) = s.times.last() {
             if t <= last {
-                bail!("{}: row {row}, column `time`: {t} is not after the previous row's {last}", path.display());
+                bail!(
+                    "{}: row {row}, column `time`: {t} is not after the previous row's {last}",
+                    path.display()
+                );
             }
         }
         let mut vals = Vec::with_capacity(groups.len());
@@ -102,7 +236,10 @@ fn read_schedule(path: &Path, groups: &[String]) -> Result<Schedule> {
             let name = headers.get(c).unwrap_or(&groups[g]);
             let v = num(c, name)?;
             if !(0.0..=1.0).contains(&v) {
-                bail!("{}: row {row}, column `{name}`: excitation {v} is outside [0, 1]", path.display());
+                bail!(
+                    "{}: row {row}, column `{name}`: excitation {v} is outside [0, 1]",
+                    path.display()
+                );
             }
             vals.push(v);
         }
@@ -121,36 +258,108 @@ fn mean(s: &MuscleState, f: impl Fn(&myolattice::mechanics::FibreState) -> f64) 
 
 /// Runs `myolattice simulate`.
 pub fn run(a: SimulateArgs) -> Result<()> {
+    // Ctrl-C / SIGTERM set `stop`: the loop is left and every output closed; a second
+    // signal while `stop` is already set exits at once.
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
+            .context("cannot install signal handler")?;
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("cannot install signal handler")?;
+    }
+    const SOURCES: &str =
+        "--excitation FILE.csv, --constant A, --input-bag BAG, --emg FILE.csv or --emg-bag BAG";
+    let given: Vec<&str> = [
+        ("--excitation", a.excitation.is_some()),
+        ("--constant", a.constant.is_some()),
+        ("--input-bag", a.input_bag.is_some()),
+        ("--emg", a.emg.is_some()),
+        ("--emg-bag", a.emg_bag.is_some()),
+    ]
+    .iter()
+    .filter(|(_, on)| *on)
+    .map(|(name, _)| *name)
+    .collect();
+    match given.len() {
+        0 => bail!("no input source: give exactly one of {SOURCES}"),
+        1 => {}
+        _ => bail!(
+            "several input sources ({}): give exactly one of {SOURCES}",
+            given.join(", ")
+        ),
+    }
+    if a.emg.is_none() && a.emg_bag.is_none() && (a.emg_rate.is_some() || a.mvc.is_some()) {
+        bail!("--emg-rate and --mvc apply only with --emg FILE.csv or --emg-bag BAG");
+    }
+    if a.vtk_series.is_none() && (!a.frames.is_empty() || a.colour_by.is_some()) {
+        bail!("--frames and --colour-by need --vtk-series DIR");
+    }
+    if let Some(t) = a.frames.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+        bail!("--frames: {t} is not a time >= 0 s");
+    }
     let model = match &a.model {
         Some(p) => MuscleModel::load(p)?,
         None => MuscleModel::bundled_soleus(),
     };
     let config = match &a.config {
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read {}", p.display()))?;
             MechanicsConfig::from_yaml_str(&text, &p.display().to_string())?
         }
         None => MechanicsConfig::default(),
     };
     if !(a.duration > 0.0 && a.duration.is_finite()) {
-        bail!("--duration must be a positive number of seconds, got {}", a.duration);
+        bail!(
+            "--duration must be a positive number of seconds, got {}",
+            a.duration
+        );
     }
     let mut muscle = Muscle::new(&model, &config)?;
     let groups = muscle.group_names().to_vec();
-    let schedule = match (&a.excitation, a.constant) {
-        (Some(p), _) => read_schedule(p, &groups)?,
-        (None, Some(c)) => {
-            if !(0.0..=1.0).contains(&c) {
-                bail!("--constant must be in [0, 1], got {c}");
-            }
-            Schedule { times: vec![0.0], values: vec![vec![c; groups.len()]] }
+    let input_track = match &a.input_bag {
+        Some(p) => {
+            let reader = bag::BagReader::open(p)
+                .with_context(|| format!("cannot open input bag {}", p.display()))?;
+            Some(bag::ActivationTrack::from_bag(
+                &reader,
+                &a.input_topic,
+                bag::replay::TimeBase::BagStart,
+            )?)
         }
-        (None, None) => bail!("give --excitation FILE.csv or --constant A"),
+        None => None,
     };
-    std::fs::create_dir_all(&a.output).with_context(|| format!("cannot create {}", a.output.display()))?;
+    let mut input = if let Some(track) = &input_track {
+        Input::Replay(track.replay(&groups)?)
+    } else if let Some(csv) = &a.emg {
+        let track = emg_track(emg::EmgRecording::read_csv(csv, a.emg_rate, None)?, a.mvc)?;
+        let map = track.group_map(&groups)?;
+        Input::Emg(track, map)
+    } else if let Some(p) = &a.emg_bag {
+        let reader = bag::BagReader::open(p)
+            .with_context(|| format!("cannot open EMG bag {}", p.display()))?;
+        let track = emg_track(bag::emg_from_bag(&reader, &a.emg_topic, a.emg_rate)?, a.mvc)?;
+        let map = track.group_map(&groups)?;
+        Input::Emg(track, map)
+    } else if let Some(p) = &a.excitation {
+        Input::Schedule(read_schedule(p, &groups)?)
+    } else {
+        let c = a.constant.unwrap_or_default();
+        if !(0.0..=1.0).contains(&c) {
+            bail!("--constant must be in [0, 1], got {c}");
+        }
+        Input::Schedule(Schedule {
+            times: vec![0.0],
+            values: vec![vec![c; groups.len()]],
+        })
+    };
+    std::fs::create_dir_all(&a.output)
+        .with_context(|| format!("cannot create {}", a.output.display()))?;
     let create = |name: &str| -> Result<std::io::BufWriter<std::fs::File>> {
         let p = a.output.join(name);
-        Ok(std::io::BufWriter::new(std::fs::File::create(&p).with_context(|| format!("cannot create {}", p.display()))?))
+        Ok(std::io::BufWriter::new(
+            std::fs::File::create(&p).with_context(|| format!("cannot create {}", p.display()))?,
+        ))
     };
     let mut state_csv = create("state.csv")?;
     writeln!(
@@ -168,16 +377,51 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     };
     let mut recorder = match &a.bag {
         Some(dir) => Some(
-            myolattice::bag::SimulationRecorder::create(dir, myolattice::bag::RecorderConfig::default(), &groups)
-                .with_context(|| format!("cannot create bag {}", dir.display()))?,
+            myolattice::bag::SimulationRecorder::create(
+                dir,
+                myolattice::bag::RecorderConfig::default(),
+                &groups,
+            )
+            .with_context(|| format!("cannot create bag {}", dir.display()))?,
         ),
         None => None,
     };
+    let mut vtk_series = match &a.vtk_series {
+        Some(dir) => {
+            let options = export::SeriesOptions {
+                every: a.vtk_every,
+                png_times: a.frames.clone(),
+                colour_by: a.colour_by.unwrap_or_default(),
+                ..Default::default()
+            };
+            let mut s = export::VtkSeries::create(dir, &model.solid, options)?;
+            s.observe(&muscle)?;
+            Some(s)
+        }
+        None => None,
+    };
     let steps = (a.duration / muscle.dt()).round() as u64;
-    let mut series: [Vec<(f64, f64)>; 4] = Default::default();
+    let progress = if std::io::stderr().is_terminal() {
+        let pb = indicatif::ProgressBar::new(steps);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{wide_bar} {pos}/{len} steps ({percent}%) {elapsed_precise} ETA {eta}",
+        ) {
+            pb.set_style(style);
+        }
+        pb
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    // Reserved up front so the loop does not reallocate (capped for very long runs).
+    let mut series: [Vec<(f64, f64)>; 4] =
+        std::array::from_fn(|_| Vec::with_capacity(steps.min(1 << 22) as usize));
     let mut exc = vec![0.0; groups.len()];
     let [nu, nv, _] = model.solid.size();
-    let write_step = |s: &MuscleState, muscle: &Muscle, state_csv: &mut dyn Write, fibre_csv: &mut dyn Write| -> Result<()> {
+    let write_step = |s: &MuscleState,
+                      muscle: &Muscle,
+                      state_csv: &mut dyn Write,
+                      fibre_csv: &mut dyn Write|
+     -> Result<()> {
         writeln!(
             state_csv,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
@@ -218,8 +462,19 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     };
     write_step(muscle.state(), &muscle, &mut state_csv, &mut fibre_csv)?;
     let mut failure = None;
+    let mut interrupted = false;
     for _ in 0..steps {
-        schedule.at(muscle.state().time, &mut exc);
+        if stop.load(Ordering::Relaxed) {
+            interrupted = true;
+            break;
+        }
+        // The excitation of a step is the input at the step's start time.
+        let t = muscle.state().time;
+        match &mut input {
+            Input::Schedule(s) => s.at(t, &mut exc),
+            Input::Replay(r) => exc.copy_from_slice(r.advance(t)),
+            Input::Emg(track, map) => track.fill(map, t, &mut exc),
+        }
         muscle.set_group_excitations(&exc)?;
         if let Err(e) = muscle.step() {
             failure = Some(e);
@@ -230,18 +485,34 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         if let Some(w) = lattice_csv.as_mut() {
             if s.step % a.lattice_every == 0 {
                 for (idx, p) in s.control_points.iter().enumerate() {
-                    writeln!(w, "{},{},{},{},{},{},{},{}", s.time, idx, idx % nu, (idx / nu) % nv, idx / (nu * nv), p.x, p.y, p.z)?;
+                    writeln!(
+                        w,
+                        "{},{},{},{},{},{},{},{}",
+                        s.time,
+                        idx,
+                        idx % nu,
+                        (idx / nu) % nv,
+                        idx / (nu * nv),
+                        p.x,
+                        p.y,
+                        p.z
+                    )?;
                 }
             }
         }
         if let Some(r) = recorder.as_mut() {
             r.record(s, &exc)?;
         }
+        if let Some(v) = vtk_series.as_mut() {
+            v.observe(&muscle)?;
+        }
+        progress.inc(1);
         series[0].push((s.time, s.force.norm()));
         series[1].push((s.time, s.volume_error * 100.0));
         series[2].push((s.time, mean(s, |f| f.pennation).to_degrees()));
         series[3].push((s.time, mean(s, |f| f.length) * 1e3));
     }
+    progress.finish_and_clear();
     state_csv.flush()?;
     fibre_csv.flush()?;
     if let Some(mut w) = lattice_csv {
@@ -251,16 +522,44 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         let summary = r.finish()?;
         eprintln!("bag: {} messages", summary.message_count);
     }
+    if let Some(v) = vtk_series {
+        let pngs = v.pngs().to_vec();
+        let frames = v.frame_count();
+        let pvd = v.finish()?;
+        eprintln!("vtk series: {} ({frames} frames)", pvd.display());
+        for p in &pngs {
+            eprintln!("frame: {}", p.display());
+        }
+        if pngs.len() < a.frames.len() {
+            eprintln!(
+                "warning: {} of the --frames times lie after the end of the run",
+                a.frames.len() - pngs.len()
+            );
+        }
+    }
     use myolattice::plot::{line_chart, Series};
     let plots = [
         ("force.png", "Muscle force at the insertion", "|F| (N)"),
-        ("volume_error.png", "Relative volume error", "(V - V0)/V0 (%)"),
+        (
+            "volume_error.png",
+            "Relative volume error",
+            "(V - V0)/V0 (%)",
+        ),
         ("pennation.png", "Mean pennation angle", "pennation (deg)"),
         ("fibre_length.png", "Mean fibre length", "length (mm)"),
     ];
     for (k, (file, title, y)) in plots.iter().enumerate() {
         if !series[k].is_empty() {
-            line_chart(a.output.join(file), title, "time (s)", y, &[Series { name: title, points: &series[k] }])?;
+            line_chart(
+                a.output.join(file),
+                title,
+                "time (s)",
+                y,
+                &[Series {
+                    name: title,
+                    points: &series[k],
+                }],
+            )?;
         }
     }
     let s = muscle.state();
@@ -273,8 +572,19 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         mean(s, |f| f.length) * 1e3,
         mean(s, |f| f.pennation).to_degrees()
     );
+    if interrupted {
+        bail!(
+            "interrupted at t = {:.4} s; outputs up to then were written to {} (and closed)",
+            s.time,
+            a.output.display()
+        );
+    }
     if let Some(e) = failure {
-        bail!("simulation stopped: {e}; outputs up to t = {:.4} s were written to {}", s.time, a.output.display());
+        bail!(
+            "simulation stopped: {e}; outputs up to t = {:.4} s were written to {}",
+            s.time,
+            a.output.display()
+        );
     }
     Ok(())
 }

@@ -1,0 +1,455 @@
+//! `myolattice simulate` end to end through the binary: bag output and its
+//! metadata, interruption by SIGINT/SIGTERM (the bag stays valid and closed),
+//! EMG and VTK series wiring, and clear errors for bad input.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use myolattice::bag::BagReader;
+use myolattice::emg::{EmgConfig, EmgRecording, Mvc};
+
+const BIN: &str = env!("CARGO_BIN_EXE_myolattice");
+const TOPICS: [&str; 5] = [
+    "/control_lattice",
+    "/fibre_states",
+    "/muscle_state",
+    "/tendon_force",
+    "/activation",
+];
+
+/// Run the binary with a bounded wait (kills it and panics after `limit`).
+fn run_bounded(args: &[&dyn AsRef<std::ffi::OsStr>], limit: Duration) -> Output {
+    let mut child = Command::new(BIN)
+        .args(args.iter().map(|a| a.as_ref()))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn myolattice");
+    let start = Instant::now();
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!(
+                "myolattice {:?} did not finish within {limit:?}",
+                args.iter().map(|a| a.as_ref()).collect::<Vec<_>>()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// `metadata.yaml` as a generic value.
+fn metadata(bag: &Path) -> serde_json::Value {
+    let s = std::fs::read_to_string(bag.join("metadata.yaml")).expect("metadata.yaml exists");
+    let v: serde_json::Value = serde_saphyr::from_str(&s).expect("metadata.yaml parses");
+    v["rosbag2_bagfile_information"].clone()
+}
+
+/// Per-topic message counts from metadata.yaml.
+fn topic_counts(info: &serde_json::Value) -> Vec<(String, u64)> {
+    info["topics_with_message_count"]
+        .as_array()
+        .expect("topics_with_message_count")
+        .iter()
+        .map(|t| {
+            (
+                t["topic_metadata"]["name"].as_str().unwrap().to_string(),
+                t["message_count"].as_u64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// Data rows of a CSV file (header excluded).
+fn csv_rows(path: &Path) -> Vec<Vec<String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    r.records()
+        .map(|x| x.unwrap().iter().map(str::to_string).collect())
+        .collect()
+}
+
+/// Checks that the bag's metadata, its MCAP content (read back with the
+/// crate's reader) and state.csv agree; returns the recorded step count.
+fn check_bag(bag: &Path, out: &Path) -> u64 {
+    let info = metadata(bag);
+    assert_eq!(info["version"].as_u64(), Some(9));
+    assert_eq!(info["storage_identifier"].as_str(), Some("mcap"));
+    let counts = topic_counts(&info);
+    let steps = counts.iter().find(|(n, _)| n == "/muscle_state").unwrap().1;
+    assert!(steps > 0, "no steps recorded");
+    for topic in TOPICS {
+        let c = counts
+            .iter()
+            .find(|(n, _)| n == topic)
+            .unwrap_or_else(|| panic!("{topic} missing"))
+            .1;
+        assert_eq!(c, steps, "{topic}: one message per recorded step");
+    }
+    let total: u64 = counts.iter().map(|(_, c)| c).sum();
+    assert_eq!(info["message_count"].as_u64(), Some(total));
+    let reader = BagReader::open(bag).expect("bag opens");
+    for topic in TOPICS {
+        assert_eq!(
+            reader.raw(topic).unwrap().len() as u64,
+            steps,
+            "{topic} in the MCAP file"
+        );
+    }
+    // state.csv has the initial state plus one row per step.
+    assert_eq!(csv_rows(&out.join("state.csv")).len() as u64, steps + 1);
+    steps
+}
+
+#[test]
+fn constant_with_bag_writes_outputs_and_counts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (out, bag) = (tmp.path().join("out"), tmp.path().join("bag"));
+    let o = run_bounded(
+        &[
+            &"simulate",
+            &"--duration",
+            &"0.05",
+            &"--constant",
+            &"0.5",
+            &"-o",
+            &out,
+            &"--bag",
+            &bag,
+        ],
+        Duration::from_secs(120),
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    for f in [
+        "state.csv",
+        "fibres.csv",
+        "lattice.csv",
+        "force.png",
+        "volume_error.png",
+        "pennation.png",
+        "fibre_length.png",
+    ] {
+        let p = out.join(f);
+        assert!(
+            p.metadata().map(|m| m.len() > 0).unwrap_or(false),
+            "{} missing or empty",
+            p.display()
+        );
+    }
+    let mcap: Vec<PathBuf> = std::fs::read_dir(&bag)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .collect();
+    assert_eq!(mcap.len(), 1, "one MCAP file");
+    let steps = check_bag(&bag, &out);
+    assert_eq!(steps, 50, "0.05 s at the default 1 ms step");
+    let info = metadata(&bag);
+    assert_eq!(info["message_count"].as_u64(), Some(250));
+    // The applied excitation is recorded: 0.5 for every group, every step.
+    let acts = BagReader::open(&bag)
+        .unwrap()
+        .decode::<myolattice::interfaces::myolattice::ActivationCommand>("/activation")
+        .unwrap();
+    assert!(acts
+        .iter()
+        .all(|(_, m)| !m.excitation.is_empty() && m.excitation.iter().all(|&e| e == 0.5)));
+    // Non-interactive stderr: no progress bar drawn.
+    let err = text(&o.stderr);
+    assert!(
+        !err.contains('\u{1b}') && !err.contains("steps ("),
+        "progress bar in non-interactive output: {err}"
+    );
+}
+
+fn interrupted_run(signal: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let (out, bag) = (tmp.path().join("out"), tmp.path().join("bag"));
+    let mut child = Command::new(BIN)
+        .args([
+            "simulate",
+            "--duration",
+            "1000",
+            "--constant",
+            "0.5",
+            "--lattice-every",
+            "0",
+            "-o",
+        ])
+        .arg(&out)
+        .arg("--bag")
+        .arg(&bag)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The bag folder is created after the signal handlers are installed.
+    let start = Instant::now();
+    while !bag.exists() {
+        if start.elapsed() > Duration::from_secs(60) || child.try_wait().unwrap().is_some() {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the run did not start its bag within 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_secs(1));
+    let st = Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success(), "kill -{signal} failed");
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("SIG{signal} did not stop the run within 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert_eq!(
+        status.code(),
+        Some(1),
+        "left by error exit, not killed by the signal: {status:?}\n{err}"
+    );
+    assert!(err.contains("interrupted at t = "), "{err}");
+    let steps = check_bag(&bag, &out);
+    assert!(steps < 1_000_000, "stopped early");
+    // The message names the time of the last recorded step.
+    let t: f64 = err
+        .split("interrupted at t = ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (t - steps as f64 * 1e-3).abs() < 1e-3,
+        "t = {t}, {steps} steps"
+    );
+}
+
+#[test]
+fn sigint_leaves_a_valid_closed_bag() {
+    interrupted_run("INT");
+}
+
+#[test]
+fn sigterm_leaves_a_valid_closed_bag() {
+    interrupted_run("TERM");
+}
+
+#[test]
+fn excitation_out_of_range_names_file_row_and_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let csv = tmp.path().join("exc.csv");
+    // Line 3 of the file (header = row 1) holds 1.5.
+    std::fs::write(&csv, "time,excitation\n0.0,0.1\n0.01,1.5\n0.02,0.3\n").unwrap();
+    let out = tmp.path().join("out");
+    let o = run_bounded(
+        &[
+            &"simulate",
+            &"--duration",
+            &"0.02",
+            &"--excitation",
+            &csv,
+            &"-o",
+            &out,
+        ],
+        Duration::from_secs(60),
+    );
+    assert!(!o.status.success());
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("exc.csv")
+            && err.contains("row 3")
+            && err.contains("column `excitation`")
+            && err.contains("1.5"),
+        "{err}"
+    );
+}
+
+#[test]
+fn input_sources_exactly_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = run_bounded(
+        &[&"simulate", &"--duration", &"0.01", &"-o", &out],
+        Duration::from_secs(60),
+    );
+    assert!(!o.status.success());
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("no input source") && err.contains("--constant") && err.contains("--emg-bag"),
+        "{err}"
+    );
+    let o = run_bounded(
+        &[
+            &"simulate",
+            &"--duration",
+            &"0.01",
+            &"--constant",
+            &"0.2",
+            &"--emg",
+            &"x.csv",
+            &"-o",
+            &out,
+        ],
+        Duration::from_secs(60),
+    );
+    assert!(!o.status.success());
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("several input sources (--constant, --emg)"),
+        "{err}"
+    );
+    assert!(
+        !out.exists(),
+        "nothing written before the arguments are checked"
+    );
+}
+
+#[test]
+fn emg_csv_drives_the_excitation_the_library_computes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let csv = tmp.path().join("emg.csv");
+    let fs = 2000.0;
+    let mut s = String::from("soleus\n");
+    for i in 0..600 {
+        let t = i as f64 / fs;
+        let on = if t >= 0.05 { 1.0 } else { 0.0 };
+        let x = on * (2.0 * std::f64::consts::PI * 120.0 * t).sin() + 0.02;
+        s.push_str(&format!("{x}\n"));
+    }
+    std::fs::write(&csv, s).unwrap();
+    let out = tmp.path().join("out");
+    let o = run_bounded(
+        &[
+            &"simulate",
+            &"--duration",
+            &"0.25",
+            &"--emg",
+            &csv,
+            &"--emg-rate",
+            &"2000",
+            &"--mvc",
+            &"0.5",
+            &"--lattice-every",
+            &"0",
+            &"-o",
+            &out,
+        ],
+        Duration::from_secs(120),
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let track = EmgRecording::read_csv(&csv, Some(fs), None)
+        .unwrap()
+        .to_excitation(&EmgConfig {
+            mvc: Mvc::Given(0.5),
+            ..EmgConfig::new(fs)
+        })
+        .unwrap();
+    // fibres.csv: time,fibre,group,length,velocity,pennation_deg,excitation,...
+    let rows: Vec<(f64, f64)> = csv_rows(&out.join("fibres.csv"))
+        .iter()
+        .filter(|r| r[1] == "0")
+        .map(|r| (r[0].parse().unwrap(), r[6].parse().unwrap()))
+        .collect();
+    assert_eq!(rows.len(), 251);
+    // The excitation of a step is the EMG excitation at the step's start time.
+    for w in rows.windows(2) {
+        let (start, _) = w[0];
+        let (_, e) = w[1];
+        assert!(
+            (e - track.at(0, start)).abs() < 1e-12,
+            "t = {start}: {e} vs {}",
+            track.at(0, start)
+        );
+    }
+    let last = rows.last().unwrap().1;
+    assert!(
+        last > 0.5 && last <= 1.0,
+        "burst of amplitude 1 at MVC 0.5 saturates: {last}"
+    );
+}
+
+#[test]
+fn vtk_series_and_png_frames() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (out, series) = (tmp.path().join("out"), tmp.path().join("series"));
+    let o = run_bounded(
+        &[
+            &"simulate",
+            &"--duration",
+            &"0.03",
+            &"--constant",
+            &"0.5",
+            &"-o",
+            &out,
+            &"--vtk-series",
+            &series,
+            &"--frames",
+            &"0.01,0.02",
+            &"--colour-by",
+            &"pennation",
+        ],
+        Duration::from_secs(120),
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let pvd = std::fs::read_to_string(series.join("series.pvd")).unwrap();
+    // Frames at steps 0, 10, 20, 30: a solid and a fibre file each.
+    let files: Vec<&str> = pvd
+        .split("file=\"")
+        .skip(1)
+        .map(|s| s.split('"').next().unwrap())
+        .collect();
+    assert_eq!(files.len(), 8, "{pvd}");
+    for f in files {
+        assert!(
+            series.join(f).is_file(),
+            "{f} listed in series.pvd but missing"
+        );
+    }
+    for t in ["0.010", "0.020"] {
+        let png = series.join(format!("frame_{t}s_pennation.png"));
+        let bytes = std::fs::read(&png).unwrap_or_else(|e| panic!("{}: {e}", png.display()));
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    }
+    let o = run_bounded(
+        &[
+            &"simulate",
+            &"--duration",
+            &"0.01",
+            &"--constant",
+            &"0.5",
+            &"-o",
+            &out,
+            &"--frames",
+            &"0.01",
+        ],
+        Duration::from_secs(60),
+    );
+    assert!(!o.status.success() && text(&o.stderr).contains("--vtk-series"));
+}
