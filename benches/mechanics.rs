@@ -27,9 +27,20 @@ fn scaling(c: &mut Criterion) {
     let mut g = c.benchmark_group("mechanics_scaling");
     g.throughput(Throughput::Elements(1));
     for size in [[4, 4, 6], [5, 5, 8], [6, 6, 10], [8, 8, 14]] {
-        let solid = BSplineSolid::from_box(size, [3, 3, 3], Vector3::zeros(), Vector3::new(1.0, 1.0, 1.0));
+        let solid = BSplineSolid::from_box(
+            size,
+            [3, 3, 3],
+            Vector3::zeros(),
+            Vector3::new(1.0, 1.0, 1.0),
+        );
         let tilt = 30f64.to_radians();
-        let solid = solid.map_points(|p| Vector3::new(p.x * 0.018, p.y * 0.06, p.z * 0.25 + p.x * 0.018 / tilt.tan()));
+        let solid = solid.map_points(|p| {
+            Vector3::new(
+                p.x * 0.018,
+                p.y * 0.06,
+                p.z * 0.25 + p.x * 0.018 / tilt.tan(),
+            )
+        });
         let model = MuscleModel::new("block", "posterior", solid);
         let mut cfg = MechanicsConfig::default();
         cfg.insertion.fixed_faces.clear();

@@ -204,7 +204,8 @@ impl MuscleModel {
 
     /// The bundled human soleus (embedded `models/soleus.yaml`).
     pub fn bundled_soleus() -> Self {
-        Self::from_yaml_str(BUNDLED_SOLEUS, "models/soleus.yaml").expect("bundled soleus model is valid")
+        Self::from_yaml_str(BUNDLED_SOLEUS, "models/soleus.yaml")
+            .expect("bundled soleus model is valid")
     }
 
     /// Reads a model from a `.yaml`/`.yml` or `.json` file.
@@ -213,9 +214,15 @@ impl MuscleModel {
     /// [`ModelError`] naming the file, the field and the index of what is wrong.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io { path: path.into(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: path.into(),
+            source,
+        })?;
         let origin = path.display().to_string();
-        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+        if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+        {
             Self::from_json_str(&text, &origin)
         } else {
             Self::from_yaml_str(&text, &origin)
@@ -228,12 +235,18 @@ impl MuscleModel {
     /// [`ModelError::Io`].
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), ModelError> {
         let path = path.as_ref();
-        let text = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+        let text = if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+        {
             serde_json::to_string_pretty(&self.to_file()).expect("model serialises")
         } else {
             self.to_yaml_string()
         };
-        std::fs::write(path, text).map_err(|source| ModelError::Io { path: path.into(), source })
+        std::fs::write(path, text).map_err(|source| ModelError::Io {
+            path: path.into(),
+            source,
+        })
     }
 
     /// Parses and validates YAML text. `origin` names the source in errors.
@@ -241,8 +254,10 @@ impl MuscleModel {
     /// # Failures
     /// [`ModelError::Parse`], [`ModelError::Field`] or [`ModelError::Inverted`].
     pub fn from_yaml_str(text: &str, origin: &str) -> Result<Self, ModelError> {
-        let file: ModelFile =
-            serde_saphyr::from_str(text).map_err(|e| ModelError::Parse { origin: origin.into(), message: e.to_string() })?;
+        let file: ModelFile = serde_saphyr::from_str(text).map_err(|e| ModelError::Parse {
+            origin: origin.into(),
+            message: e.to_string(),
+        })?;
         Self::from_file(file, origin)
     }
 
@@ -251,8 +266,10 @@ impl MuscleModel {
     /// # Failures
     /// As [`MuscleModel::from_yaml_str`].
     pub fn from_json_str(text: &str, origin: &str) -> Result<Self, ModelError> {
-        let file: ModelFile =
-            serde_json::from_str(text).map_err(|e| ModelError::Parse { origin: origin.into(), message: e.to_string() })?;
+        let file: ModelFile = serde_json::from_str(text).map_err(|e| ModelError::Parse {
+            origin: origin.into(),
+            message: e.to_string(),
+        })?;
         Self::from_file(file, origin)
     }
 
@@ -271,8 +288,17 @@ impl MuscleModel {
             description: self.description.clone(),
             degrees: self.solid.degrees(),
             size: self.solid.size(),
-            knots: Some(KnotsFile { u: k[0].knots().to_vec(), v: k[1].knots().to_vec(), w: k[2].knots().to_vec() }),
-            control_points: self.solid.points().iter().map(|p| [p.x, p.y, p.z]).collect(),
+            knots: Some(KnotsFile {
+                u: k[0].knots().to_vec(),
+                v: k[1].knots().to_vec(),
+                w: k[2].knots().to_vec(),
+            }),
+            control_points: self
+                .solid
+                .points()
+                .iter()
+                .map(|p| [p.x, p.y, p.z])
+                .collect(),
             aponeuroses: self.aponeuroses.clone(),
             origin: Some(self.origin),
             insertion: Some(self.insertion),
@@ -280,17 +306,38 @@ impl MuscleModel {
     }
 
     fn from_file(f: ModelFile, origin: &str) -> Result<Self, ModelError> {
-        let field = |field: String, message: String| ModelError::Field { origin: origin.into(), field, message };
+        let field = |field: String, message: String| ModelError::Field {
+            origin: origin.into(),
+            field,
+            message,
+        };
         if f.format != FORMAT_TAG {
-            return Err(field("format".into(), format!("expected `{FORMAT_TAG}`, got `{}`", f.format)));
+            return Err(field(
+                "format".into(),
+                format!("expected `{FORMAT_TAG}`, got `{}`", f.format),
+            ));
         }
         if f.version != FORMAT_VERSION {
-            return Err(field("version".into(), format!("this reader supports version {FORMAT_VERSION}, got {}", f.version)));
+            return Err(field(
+                "version".into(),
+                format!(
+                    "this reader supports version {FORMAT_VERSION}, got {}",
+                    f.version
+                ),
+            ));
         }
         let axes = ['u', 'v', 'w'];
         for a in 0..3 {
             if f.degrees[a] == 0 || f.degrees[a] > crate::spline::MAX_DEGREE {
-                return Err(field(format!("degrees[{a}]"), format!("degree {} along {} is not in 1..={}", f.degrees[a], axes[a], crate::spline::MAX_DEGREE)));
+                return Err(field(
+                    format!("degrees[{a}]"),
+                    format!(
+                        "degree {} along {} is not in 1..={}",
+                        f.degrees[a],
+                        axes[a],
+                        crate::spline::MAX_DEGREE
+                    ),
+                ));
             }
             if f.size[a] < f.degrees[a] + 1 {
                 return Err(field(
@@ -309,7 +356,12 @@ impl MuscleModel {
                     if list.len() != expected {
                         return Err(field(
                             format!("knots.{}", axes[a]),
-                            format!("expected {expected} knots (size {} + degree {} + 1), got {}", f.size[a], f.degrees[a], list.len()),
+                            format!(
+                                "expected {expected} knots (size {} + degree {} + 1), got {}",
+                                f.size[a],
+                                f.degrees[a],
+                                list.len()
+                            ),
                         ));
                     }
                     KnotVector::try_new(list, f.degrees[a]).map_err(|e| {
@@ -330,20 +382,38 @@ impl MuscleModel {
         if f.control_points.len() != n {
             return Err(field(
                 "control_points".into(),
-                format!("expected {n} points ({}x{}x{}), got {}", f.size[0], f.size[1], f.size[2], f.control_points.len()),
+                format!(
+                    "expected {n} points ({}x{}x{}), got {}",
+                    f.size[0],
+                    f.size[1],
+                    f.size[2],
+                    f.control_points.len()
+                ),
             ));
         }
         for (index, p) in f.control_points.iter().enumerate() {
             for (c, name) in ["x", "y", "z"].iter().enumerate() {
                 if !p[c].is_finite() {
-                    let (i, j, k) = (index % f.size[0], (index / f.size[0]) % f.size[1], index / (f.size[0] * f.size[1]));
-                    return Err(field(format!("control_points[{index}].{name}"), format!("{} is not finite (lattice index i={i}, j={j}, k={k})", p[c])));
+                    let (i, j, k) = (
+                        index % f.size[0],
+                        (index / f.size[0]) % f.size[1],
+                        index / (f.size[0] * f.size[1]),
+                    );
+                    return Err(field(
+                        format!("control_points[{index}].{name}"),
+                        format!("{} is not finite (lattice index i={i}, j={j}, k={k})", p[c]),
+                    ));
                 }
             }
         }
-        let points = f.control_points.iter().map(|p| Vector3::new(p[0], p[1], p[2])).collect();
+        let points = f
+            .control_points
+            .iter()
+            .map(|p| Vector3::new(p[0], p[1], p[2]))
+            .collect();
         let knots: [KnotVector; 3] = knots.try_into().expect("three axes");
-        let solid = BSplineSolid::try_new(knots, points).map_err(|e: SolidError| field("control_points".into(), e.to_string()))?;
+        let solid = BSplineSolid::try_new(knots, points)
+            .map_err(|e: SolidError| field("control_points".into(), e.to_string()))?;
         let model = Self {
             name: f.name,
             region: f.region,
@@ -354,7 +424,10 @@ impl MuscleModel {
             insertion: f.insertion.unwrap_or(Face::U1),
         };
         if model.origin == model.insertion {
-            return Err(field("insertion".into(), format!("origin and insertion are the same face {:?}", model.origin)));
+            return Err(field(
+                "insertion".into(),
+                format!("origin and insertion are the same face {:?}", model.origin),
+            ));
         }
         model.check_orientation(origin)?;
         Ok(model)
@@ -367,7 +440,10 @@ impl MuscleModel {
     pub fn check_orientation(&self, origin: &str) -> Result<(), ModelError> {
         // scale-aware threshold: det J relative to the bounding-box volume
         let (lo, hi) = self.solid.points().iter().fold(
-            (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY)),
+            (
+                Vector3::repeat(f64::INFINITY),
+                Vector3::repeat(f64::NEG_INFINITY),
+            ),
             |(lo, hi), p| (lo.inf(p), hi.sup(p)),
         );
         let scale = (hi - lo).iter().product::<f64>().abs();
@@ -390,7 +466,12 @@ impl MuscleModel {
         let (su, sv, sw) = (samples(0), samples(1), samples(2));
         let peaks = [0, 1, 2].map(|a| self.solid.knots()[a].basis_maxima());
         let nearest = |a: usize, t: f64| -> usize {
-            peaks[a].iter().enumerate().min_by(|x, y| (x.1 - t).abs().total_cmp(&(y.1 - t).abs())).map(|x| x.0).unwrap_or(0)
+            peaks[a]
+                .iter()
+                .enumerate()
+                .min_by(|x, y| (x.1 - t).abs().total_cmp(&(y.1 - t).abs()))
+                .map(|x| x.0)
+                .unwrap_or(0)
         };
         for &w in &sw {
             for &v in &sv {
@@ -416,14 +497,21 @@ mod tests {
     use super::*;
 
     fn block() -> MuscleModel {
-        let solid = BSplineSolid::from_box([4, 5, 6], [3, 2, 3], Vector3::zeros(), Vector3::new(0.03, 0.04, 0.1));
+        let solid = BSplineSolid::from_box(
+            [4, 5, 6],
+            [3, 2, 3],
+            Vector3::zeros(),
+            Vector3::new(0.03, 0.04, 0.1),
+        );
         let mut m = MuscleModel::new("block", "posterior", solid);
         m.description = "test block".into();
         m
     }
 
     fn err_of(text: &str) -> String {
-        MuscleModel::from_yaml_str(text, "m.yaml").unwrap_err().to_string()
+        MuscleModel::from_yaml_str(text, "m.yaml")
+            .unwrap_err()
+            .to_string()
     }
 
     #[test]
@@ -447,7 +535,10 @@ mod tests {
         let mut f: ModelFile = serde_saphyr::from_str(&good).unwrap();
         f.knots.as_mut().unwrap().w[4] = 0.9;
         let e = err_of(&serde_saphyr::to_string(&f).unwrap());
-        assert!(e.contains("knots.w[5]") && e.contains("non-decreasing"), "{e}");
+        assert!(
+            e.contains("knots.w[5]") && e.contains("non-decreasing"),
+            "{e}"
+        );
         // wrong count
         let mut f: ModelFile = serde_saphyr::from_str(&good).unwrap();
         f.control_points.pop();
@@ -455,7 +546,10 @@ mod tests {
         // NaN
         let text = good.replacen("0.03", ".nan", 1);
         let e = err_of(&text);
-        assert!(e.contains("control_points[") && e.contains("not finite"), "{e}");
+        assert!(
+            e.contains("control_points[") && e.contains("not finite"),
+            "{e}"
+        );
         // degree too high
         let mut f: ModelFile = serde_saphyr::from_str(&good).unwrap();
         f.degrees[0] = 4;
@@ -469,7 +563,9 @@ mod tests {
         let e = err_of(&serde_saphyr::to_string(&f).unwrap());
         assert!(e.contains("det J") && e.contains("(u,v,w)"), "{e}");
         // unknown field and wrong tag
-        assert!(err_of(&good.replace("format: myolattice-model", "format: other")).contains("format"));
+        assert!(
+            err_of(&good.replace("format: myolattice-model", "format: other")).contains("format")
+        );
         assert!(err_of(&format!("{good}\nbogus: 1\n")).contains("bogus"));
     }
 

@@ -10,17 +10,26 @@ fn bin() -> Command {
 }
 
 fn block_model(dir: &std::path::Path) -> std::path::PathBuf {
-    let solid = BSplineSolid::from_box([4, 5, 6], [3, 2, 3], Vector3::new(0.01, 0.02, 0.03), Vector3::new(0.04, 0.06, 0.13));
+    let solid = BSplineSolid::from_box(
+        [4, 5, 6],
+        [3, 2, 3],
+        Vector3::new(0.01, 0.02, 0.03),
+        Vector3::new(0.04, 0.06, 0.13),
+    );
     // shear it so the Jacobian is not diagonal
     let solid = solid.map_points(|p| Vector3::new(p.x + 0.2 * p.z, p.y - 0.1 * p.x, p.z));
     let path = dir.join("block.yaml");
-    MuscleModel::new("block", "posterior", solid).save(&path).unwrap();
+    MuscleModel::new("block", "posterior", solid)
+        .save(&path)
+        .unwrap();
     path
 }
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in ["eval", "volume", "export", "fit", "measure", "simulate", "curves", "node"] {
+    for sub in [
+        "eval", "volume", "export", "fit", "measure", "simulate", "curves", "node",
+    ] {
         let out = bin().args([sub, "--help"]).output().unwrap();
         assert!(out.status.success(), "{sub} --help failed");
         let text = String::from_utf8_lossy(&out.stdout);
@@ -32,8 +41,15 @@ fn every_subcommand_has_help() {
 fn volume_of_a_sheared_box() {
     let dir = tempfile::tempdir().unwrap();
     let model = block_model(dir.path());
-    let out = bin().args(["volume", model.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .args(["volume", model.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: f64 = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
     // det of the shear map [[1,0,0.2],[-0.1,1,0],[0,0,1]] is 1 (+0.02·0 …): compute it
     let m = nalgebra::Matrix3::new(1.0, 0.0, 0.2, -0.1, 1.0, 0.0, 0.0, 0.0, 1.0);
@@ -47,11 +63,26 @@ fn eval_writes_points_and_jacobians() {
     let model = block_model(dir.path());
     let params = dir.path().join("p.csv");
     std::fs::write(&params, "u,v,w\n0,0,0\n0.5,0.25,0.75\n1,1,1\n").unwrap();
-    let out = bin().args(["eval", model.to_str().unwrap(), "--params", params.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .args([
+            "eval",
+            model.to_str().unwrap(),
+            "--params",
+            params.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     let mut lines = text.lines();
-    assert_eq!(lines.next().unwrap(), "u,v,w,x,y,z,dx_du,dx_dv,dx_dw,dy_du,dy_dv,dy_dw,dz_du,dz_dv,dz_dw");
+    assert_eq!(
+        lines.next().unwrap(),
+        "u,v,w,x,y,z,dx_du,dx_dv,dx_dw,dy_du,dy_dv,dy_dw,dz_du,dz_dv,dz_dw"
+    );
     let m = nalgebra::Matrix3::new(1.0, 0.0, 0.2, -0.1, 1.0, 0.0, 0.0, 0.0, 1.0);
     let span = nalgebra::Matrix3::from_diagonal(&Vector3::new(0.03, 0.04, 0.10));
     for line in lines {
@@ -81,30 +112,62 @@ fn eval_errors_name_row_and_column() {
     for (text, want) in cases {
         let params = dir.path().join("bad.csv");
         std::fs::write(&params, text).unwrap();
-        let out = bin().args(["eval", model.to_str().unwrap(), "--params", params.to_str().unwrap()]).output().unwrap();
+        let out = bin()
+            .args([
+                "eval",
+                model.to_str().unwrap(),
+                "--params",
+                params.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
         assert!(!out.status.success());
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(want) && err.contains("bad.csv"), "{err}");
     }
     // a broken model names the file and field
     let broken = dir.path().join("broken.yaml");
-    let text = std::fs::read_to_string(&model).unwrap().replacen("format: myolattice-model", "format: nope", 1);
+    let text = std::fs::read_to_string(&model).unwrap().replacen(
+        "format: myolattice-model",
+        "format: nope",
+        1,
+    );
     std::fs::write(&broken, text).unwrap();
-    let out = bin().args(["volume", broken.to_str().unwrap()]).output().unwrap();
+    let out = bin()
+        .args(["volume", broken.to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("broken.yaml") && err.contains("format"), "{err}");
+    assert!(
+        err.contains("broken.yaml") && err.contains("format"),
+        "{err}"
+    );
 }
 
 #[test]
 fn export_writes_paraview_files() {
     let dir = tempfile::tempdir().unwrap();
     let stem = dir.path().join("vtk/soleus");
-    let out = bin().args(["export", "models/soleus.yaml", "--vtk", stem.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .args([
+            "export",
+            "models/soleus.yaml",
+            "--vtk",
+            stem.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let lattice = std::fs::read_to_string(dir.path().join("vtk/soleus_lattice.vtk")).unwrap();
     assert!(lattice.starts_with("# vtk DataFile Version"));
     assert!(lattice.contains("POINTS 360"));
     let solid = std::fs::read_to_string(dir.path().join("vtk/soleus_solid.vts")).unwrap();
-    assert!(solid.contains("<VTKFile") && solid.contains("StructuredGrid") && solid.contains("det_J"));
+    assert!(
+        solid.contains("<VTKFile") && solid.contains("StructuredGrid") && solid.contains("det_J")
+    );
 }

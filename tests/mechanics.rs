@@ -67,9 +67,17 @@ fn isometric_contraction_shortens_fibres_and_raises_pennation() {
     assert!(dl < -0.02, "fibres did not shorten: {dl}");
     assert!(dp > 1.0, "pennation did not rise: {dp}");
     // every fibre shortened, and the force points from the insertion towards the origin
-    let shortened = s.fibres.iter().zip(&rest.fibres).filter(|(a, b)| a.length < b.length).count();
+    let shortened = s
+        .fibres
+        .iter()
+        .zip(&rest.fibres)
+        .filter(|(a, b)| a.length < b.length)
+        .count();
     println!("{shortened} of {} fibres shortened", s.fibres.len());
-    assert!(shortened * 10 >= s.fibres.len() * 8, "only {shortened} fibres shortened");
+    assert!(
+        shortened * 10 >= s.fibres.len() * 8,
+        "only {shortened} fibres shortened"
+    );
     assert!(s.force.norm() > 100.0);
 }
 

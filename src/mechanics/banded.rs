@@ -95,8 +95,12 @@ mod tests {
             dense[i][i] = off + 1.0;
         }
         let f = BandedCholesky::factor(n, bw, &a).unwrap();
-        let x: Vec<Vector3<f64>> = (0..n).map(|i| Vector3::new(i as f64, (i as f64).sin(), 1.0)).collect();
-        let mut b: Vec<Vector3<f64>> = (0..n).map(|i| (0..n).map(|j| x[j] * dense[i][j]).sum()).collect();
+        let x: Vec<Vector3<f64>> = (0..n)
+            .map(|i| Vector3::new(i as f64, (i as f64).sin(), 1.0))
+            .collect();
+        let mut b: Vec<Vector3<f64>> = (0..n)
+            .map(|i| (0..n).map(|j| x[j] * dense[i][j]).sum())
+            .collect();
         f.solve_in_place(&mut b);
         for (p, q) in b.iter().zip(&x) {
             assert!((p - q).norm() < 1e-10);

@@ -33,7 +33,10 @@ pub struct TissueConfig {
 
 impl Default for TissueConfig {
     fn default() -> Self {
-        Self { youngs_modulus: 1e6, damping_time: 5e-3 }
+        Self {
+            youngs_modulus: 1e6,
+            damping_time: 5e-3,
+        }
     }
 }
 
@@ -49,7 +52,10 @@ pub struct VolumeConfig {
 
 impl Default for VolumeConfig {
     fn default() -> Self {
-        Self { enabled: true, bulk_modulus: 1e9 }
+        Self {
+            enabled: true,
+            bulk_modulus: 1e9,
+        }
     }
 }
 
@@ -69,7 +75,12 @@ pub struct AponeurosisConfig {
 
 impl Default for AponeurosisConfig {
     fn default() -> Self {
-        Self { enabled: true, youngs_modulus: 200e6, thickness: 0.5e-3, damping_time: 2e-3 }
+        Self {
+            enabled: true,
+            youngs_modulus: 200e6,
+            thickness: 0.5e-3,
+            damping_time: 2e-3,
+        }
     }
 }
 
@@ -217,38 +228,64 @@ impl MechanicsConfig {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(ConfigError { field: field.into(), value: v.to_string(), requirement: "must be finite and > 0".into() })
+                Err(ConfigError {
+                    field: field.into(),
+                    value: v.to_string(),
+                    requirement: "must be finite and > 0".into(),
+                })
             }
         }
         fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err(ConfigError { field: field.into(), value: v.to_string(), requirement: "must be finite and >= 0".into() })
+                Err(ConfigError {
+                    field: field.into(),
+                    value: v.to_string(),
+                    requirement: "must be finite and >= 0".into(),
+                })
             }
         }
         positive("dt", self.dt)?;
         if self.dt > 0.01 {
-            return Err(ConfigError { field: "dt".into(), value: self.dt.to_string(), requirement: "must be at most 0.01 s".into() });
+            return Err(ConfigError {
+                field: "dt".into(),
+                value: self.dt.to_string(),
+                requirement: "must be at most 0.01 s".into(),
+            });
         }
         positive("density", self.density)?;
         for (i, g) in self.gravity.iter().enumerate() {
             if !g.is_finite() {
-                return Err(ConfigError { field: format!("gravity[{i}]"), value: g.to_string(), requirement: "must be finite".into() });
+                return Err(ConfigError {
+                    field: format!("gravity[{i}]"),
+                    value: g.to_string(),
+                    requirement: "must be finite".into(),
+                });
             }
         }
         positive("specific_tension", self.specific_tension)?;
         positive("max_contraction_velocity", self.max_contraction_velocity)?;
         non_negative("fibre_damping", self.fibre_damping)?;
         non_negative("mass_damping", self.mass_damping)?;
-        self.activation.validate().map_err(|e| ConfigError { field: "activation".into(), value: String::new(), requirement: e.to_string() })?;
+        self.activation.validate().map_err(|e| ConfigError {
+            field: "activation".into(),
+            value: String::new(),
+            requirement: e.to_string(),
+        })?;
         positive("tissue.youngs_modulus", self.tissue.youngs_modulus)?;
         non_negative("tissue.damping_time", self.tissue.damping_time)?;
         positive("volume.bulk_modulus", self.volume.bulk_modulus)?;
-        positive("aponeurosis.youngs_modulus", self.aponeurosis.youngs_modulus)?;
+        positive(
+            "aponeurosis.youngs_modulus",
+            self.aponeurosis.youngs_modulus,
+        )?;
         positive("aponeurosis.thickness", self.aponeurosis.thickness)?;
         non_negative("aponeurosis.damping_time", self.aponeurosis.damping_time)?;
-        positive("insertion.tendon_stiffness", self.insertion.tendon_stiffness)?;
+        positive(
+            "insertion.tendon_stiffness",
+            self.insertion.tendon_stiffness,
+        )?;
         for (i, f) in self.insertion.fixed_faces.iter().enumerate() {
             if f.axis() == 0 || *f == self.insertion.tendon_edge {
                 return Err(ConfigError {
@@ -259,7 +296,9 @@ impl MechanicsConfig {
             }
         }
         for (i, row) in self.insertion.trajectory.iter().enumerate() {
-            if !row.iter().all(|v| v.is_finite()) || (i > 0 && row[0] <= self.insertion.trajectory[i - 1][0]) {
+            if !row.iter().all(|v| v.is_finite())
+                || (i > 0 && row[0] <= self.insertion.trajectory[i - 1][0])
+            {
                 return Err(ConfigError {
                     field: format!("insertion.trajectory[{i}]"),
                     value: format!("{row:?}"),
@@ -278,7 +317,11 @@ impl MechanicsConfig {
                 }
             }
             if g.name.is_empty() {
-                return Err(ConfigError { field: format!("groups[{i}].name"), value: String::new(), requirement: "must not be empty".into() });
+                return Err(ConfigError {
+                    field: format!("groups[{i}].name"),
+                    value: String::new(),
+                    requirement: "must not be empty".into(),
+                });
             }
         }
         Ok(())
@@ -315,7 +358,8 @@ mod tests {
     fn errors_name_the_field() {
         let e = MechanicsConfig::from_yaml_str("aponeurosis:\n  thickness: -1\n", "x").unwrap_err();
         assert_eq!(e.field, "aponeurosis.thickness");
-        let e = MechanicsConfig::from_yaml_str("insertion:\n  trajectory: [[0, 0], [0, 1]]\n", "x").unwrap_err();
+        let e = MechanicsConfig::from_yaml_str("insertion:\n  trajectory: [[0, 0], [0, 1]]\n", "x")
+            .unwrap_err();
         assert_eq!(e.field, "insertion.trajectory[1]");
         let e = MechanicsConfig::from_yaml_str("bogus: 1\n", "x").unwrap_err();
         assert!(e.requirement.contains("bogus"), "{e}");

@@ -320,7 +320,10 @@ impl Muscle {
         let [nu, nv, nw] = size;
         let n = nu * nv * nw;
         let idx = |i: usize, j: usize, k: usize| i + nu * (j + nv * k);
-        if !matches!((model.origin, model.insertion), (Face::U0, Face::U1) | (Face::U1, Face::U0)) {
+        if !matches!(
+            (model.origin, model.insertion),
+            (Face::U0, Face::U1) | (Face::U1, Face::U0)
+        ) {
             return Err(MechanicsError::Model(format!(
                 "origin and insertion must be the fibre-end faces U0 and U1 (got {:?} and {:?})",
                 model.origin, model.insertion
@@ -338,10 +341,14 @@ impl Muscle {
         let params = coll.params().clone();
         let inv = [0, 1, 2].map(|a| dense(&coll.inverses()[a]));
         let inv_t = [0, 1, 2].map(|a| transpose(&inv[a], size[a]));
-        let volume_op = VolumeIntegrator::new(&solid);
+        let mut volume_op = VolumeIntegrator::new(&solid);
         let rest_volume = volume_op.volume(solid.points());
+        // the origin face never moves: its share of the boundary integral is a constant
+        volume_op.freeze_face(0, usize::from(model.origin == Face::U1), solid.points());
         if !(rest_volume > 0.0) {
-            return Err(MechanicsError::Model(format!("rest volume {rest_volume:e} m³ is not positive")));
+            return Err(MechanicsError::Model(format!(
+                "rest volume {rest_volume:e} m³ is not positive"
+            )));
         }
         // rest spatial points
         let mut rest_x = solid.points().to_vec();
@@ -353,7 +360,11 @@ impl Muscle {
             (0..p.len())
                 .map(|i| {
                     let lo = if i == 0 { 0.0 } else { 0.5 * (p[i - 1] + p[i]) };
-                    let hi = if i + 1 == p.len() { 1.0 } else { 0.5 * (p[i] + p[i + 1]) };
+                    let hi = if i + 1 == p.len() {
+                        1.0
+                    } else {
+                        0.5 * (p[i] + p[i + 1])
+                    };
                     (lo, hi)
                 })
                 .collect()
@@ -375,13 +386,16 @@ impl Muscle {
                             }
                         }
                     }
-                    cell_volume[idx(i, j, k)] = s * 0.125 * (cu.1 - cu.0) * (cv.1 - cv.0) * (cw.1 - cw.0);
+                    cell_volume[idx(i, j, k)] =
+                        s * 0.125 * (cu.1 - cu.0) * (cv.1 - cv.0) * (cw.1 - cw.0);
                 }
             }
         }
         let total: f64 = cell_volume.iter().sum();
         if cell_volume.iter().any(|&c| !(c > 0.0)) {
-            return Err(MechanicsError::Model("a lattice cell has non-positive rest volume".into()));
+            return Err(MechanicsError::Model(
+                "a lattice cell has non-positive rest volume".into(),
+            ));
         }
         for c in &mut cell_volume {
             *c *= rest_volume / total;
@@ -400,7 +414,11 @@ impl Muscle {
                 for i in 0..nu {
                     let p = idx(i, j, k);
                     let on_edge = i == insertion_layer && [j, k][edge.axis() - 1] == edge_layer;
-                    let on_fixed_face = config.insertion.fixed_faces.iter().any(|f| [i, j, k][f.axis()] == f.layer(size));
+                    let on_fixed_face = config
+                        .insertion
+                        .fixed_faces
+                        .iter()
+                        .any(|f| [i, j, k][f.axis()] == f.layer(size));
                     dof[p] = if i == origin_layer {
                         origin_points.push(p);
                         Dof::Fixed
@@ -425,7 +443,8 @@ impl Muscle {
                 free.push(p);
             }
         }
-        let centroid = |pts: &[usize]| pts.iter().map(|&p| rest_x[p]).sum::<V3>() / pts.len() as f64;
+        let centroid =
+            |pts: &[usize]| pts.iter().map(|&p| rest_x[p]).sum::<V3>() / pts.len() as f64;
         let axis = centroid(&driven) - centroid(&origin_points);
         let rest_mtl = axis.norm();
         let line_of_action = axis / rest_mtl;
@@ -440,12 +459,22 @@ impl Muscle {
             &[[1, 0, 1], [1, 0, 0]],
             &[[0, 1, 1], [0, 1, 0]],
         ];
-        let push_family = |links: &mut Vec<Link>, pairs: Vec<(usize, usize)>, energy_volume: f64, modulus: f64, tau: f64| {
+        let push_family = |links: &mut Vec<Link>,
+                           pairs: Vec<(usize, usize)>,
+                           energy_volume: f64,
+                           modulus: f64,
+                           tau: f64| {
             let share = energy_volume / pairs.len().max(1) as f64;
             for (a, b) in pairs {
                 let rest = (rest_x[b] - rest_x[a]).norm();
                 let k = modulus * share / (rest * rest);
-                links.push(Link { a, b, rest, k, c: k * tau });
+                links.push(Link {
+                    a,
+                    b,
+                    rest,
+                    k,
+                    c: k * tau,
+                });
             }
         };
         for fam in families {
@@ -458,19 +487,30 @@ impl Muscle {
                         if fam.len() == 2 {
                             // the crossing diagonal of the same cell face
                             let e = fam[1];
-                            let (a, b) = (idx(i + e[0], j + e[1], k + e[2]), idx(i + d[0] - e[0], j + d[1] - e[1], k + d[2] - e[2]));
+                            let (a, b) = (
+                                idx(i + e[0], j + e[1], k + e[2]),
+                                idx(i + d[0] - e[0], j + d[1] - e[1], k + d[2] - e[2]),
+                            );
                             pairs.push((a, b));
                         }
                     }
                 }
             }
-            push_family(&mut links, pairs, rest_volume, config.tissue.youngs_modulus, config.tissue.damping_time);
+            push_family(
+                &mut links,
+                pairs,
+                rest_volume,
+                config.tissue.youngs_modulus,
+                config.tissue.damping_time,
+            );
         }
         // aponeurosis sheets on the U faces listed in the model (the fixed origin face needs none)
         if config.aponeurosis.enabled {
             for face in &model.aponeuroses {
                 if face.axis() != 0 {
-                    return Err(MechanicsError::Model(format!("aponeurosis face {face:?}: only the fibre-end faces U0/U1 are supported")));
+                    return Err(MechanicsError::Model(format!(
+                        "aponeurosis face {face:?}: only the fibre-end faces U0/U1 are supported"
+                    )));
                 }
                 let layer = face.layer(size);
                 if layer == origin_layer {
@@ -479,9 +519,19 @@ impl Muscle {
                 let mut area = 0.0;
                 for k in 0..nw - 1 {
                     for j in 0..nv - 1 {
-                        let (a, b, c, d) = (idx(layer, j, k), idx(layer, j + 1, k), idx(layer, j, k + 1), idx(layer, j + 1, k + 1));
-                        area += 0.5 * ((rest_x[b] - rest_x[a]).cross(&(rest_x[c] - rest_x[a])).norm()
-                            + (rest_x[b] - rest_x[d]).cross(&(rest_x[c] - rest_x[d])).norm());
+                        let (a, b, c, d) = (
+                            idx(layer, j, k),
+                            idx(layer, j + 1, k),
+                            idx(layer, j, k + 1),
+                            idx(layer, j + 1, k + 1),
+                        );
+                        area += 0.5
+                            * ((rest_x[b] - rest_x[a])
+                                .cross(&(rest_x[c] - rest_x[a]))
+                                .norm()
+                                + (rest_x[b] - rest_x[d])
+                                    .cross(&(rest_x[c] - rest_x[d]))
+                                    .norm());
                     }
                 }
                 let sheet = area * config.aponeurosis.thickness;
@@ -503,7 +553,13 @@ impl Muscle {
                     }
                 }
                 for fam in [along_v, along_w, diag] {
-                    push_family(&mut links, fam, sheet, config.aponeurosis.youngs_modulus, config.aponeurosis.damping_time);
+                    push_family(
+                        &mut links,
+                        fam,
+                        sheet,
+                        config.aponeurosis.youngs_modulus,
+                        config.aponeurosis.damping_time,
+                    );
                 }
             }
         }
@@ -553,7 +609,11 @@ impl Muscle {
         // groups
         let group_cfg = if config.groups.is_empty() {
             vec![crate::mechanics::GroupConfig {
-                name: if model.region.is_empty() { "all".into() } else { model.region.clone() },
+                name: if model.region.is_empty() {
+                    "all".into()
+                } else {
+                    model.region.clone()
+                },
                 v: [0.0, 1.0],
                 w: [0.0, 1.0],
             }]
@@ -569,7 +629,12 @@ impl Muscle {
         for k in 0..nw {
             for j in 0..nv {
                 let base = idx(0, j, k);
-                let (len, _) = fibre_length(&fibre_nodes, &rest_x[base..base + nu], &rest_x[base..base + nu], &mut scratch_tangents);
+                let (len, _) = fibre_length(
+                    &fibre_nodes,
+                    &rest_x[base..base + nu],
+                    &rest_x[base..base + nu],
+                    &mut scratch_tangents,
+                );
                 let vol_share: f64 = (0..nu).map(|i| cell_volume[base + i]).sum();
                 let group = group_cfg
                     .iter()
@@ -577,7 +642,10 @@ impl Muscle {
                     .ok_or_else(|| {
                         MechanicsError::Config(ConfigError {
                             field: "groups".into(),
-                            value: format!("fibre (j={j}, k={k}) at (v,w) = ({:.3}, {:.3})", params[1][j], params[2][k]),
+                            value: format!(
+                                "fibre (j={j}, k={k}) at (v,w) = ({:.3}, {:.3})",
+                                params[1][j], params[2][k]
+                            ),
                             requirement: "every fibre must fall in a group's v and w ranges".into(),
                         })
                     })?;
@@ -588,7 +656,13 @@ impl Muscle {
                     damping: config.fibre_damping,
                     ..Default::default()
                 })?;
-                fibres.push(Fibre { base, j, k, hill, group });
+                fibres.push(Fibre {
+                    base,
+                    j,
+                    k,
+                    hill,
+                    group,
+                });
                 fibre_len.push(len);
             }
         }
@@ -598,21 +672,45 @@ impl Muscle {
         // interpolant's non-local fibre gradient; with 1× the scheme is stable but the passive
         // energy can rise by ~0.4 % in a step (measured), with 3× it decreases monotonically.
         let (ks, kf) = (STIFFNESS_BOUND, STIFFNESS_BOUND);
-        let mut couplings: Vec<Coupling> = links.iter().map(|l| Coupling { a: l.a, b: l.b, kw: ks * l.k, cw: l.c }).collect();
+        let mut couplings: Vec<Coupling> = links
+            .iter()
+            .map(|l| Coupling {
+                a: l.a,
+                b: l.b,
+                kw: ks * l.k,
+                cw: l.c,
+            })
+            .collect();
         const FV_SLOPE_MAX: f64 = 2.62; // max of f_V'(ṽ) = |d1 d2|
         for f in &fibres {
             let p = f.hill.params();
             let segs = (nu - 1) as f64;
             let k_max = 4.0 * p.max_isometric_force / p.optimal_length;
-            let c_max = p.max_isometric_force * (FV_SLOPE_MAX + p.damping) / (p.max_contraction_velocity * p.optimal_length);
+            let c_max = p.max_isometric_force * (FV_SLOPE_MAX + p.damping)
+                / (p.max_contraction_velocity * p.optimal_length);
             for i in 0..nu - 1 {
-                couplings.push(Coupling { a: f.base + i, b: f.base + i + 1, kw: kf * segs * k_max, cw: segs * c_max });
+                couplings.push(Coupling {
+                    a: f.base + i,
+                    b: f.base + i + 1,
+                    kw: kf * segs * k_max,
+                    cw: segs * c_max,
+                });
             }
         }
-        let tendon_k = if config.insertion.mode == InsertionMode::Tendon { config.insertion.tendon_stiffness / driven.len() as f64 } else { 0.0 };
+        let tendon_k = if config.insertion.mode == InsertionMode::Tendon {
+            config.insertion.tendon_stiffness / driven.len() as f64
+        } else {
+            0.0
+        };
         let h = config.dt;
         let nf = free.len();
-        let free_of = |p: usize| if let Dof::Free(f) = dof[p] { Some(f) } else { None };
+        let free_of = |p: usize| {
+            if let Dof::Free(f) = dof[p] {
+                Some(f)
+            } else {
+                None
+            }
+        };
         let mut bw = 0;
         for c in &couplings {
             if let (Some(a), Some(b)) = (free_of(c.a), free_of(c.b)) {
@@ -645,8 +743,11 @@ impl Muscle {
                 band[hi * w + (hi - lo)] -= g;
             }
         }
-        let system = BandedCholesky::factor(nf, bw, &band)
-            .map_err(|row| MechanicsError::Model(format!("system matrix not positive definite at free point {row}")))?;
+        let system = BandedCholesky::factor(nf, bw, &band).map_err(|row| {
+            MechanicsError::Model(format!(
+                "system matrix not positive definite at free point {row}"
+            ))
+        })?;
 
         let nfib = fibres.len();
         let ngroups = group_cfg.len();
@@ -721,7 +822,8 @@ impl Muscle {
 
     /// The bundled soleus with the default configuration.
     pub fn bundled_soleus() -> Self {
-        Self::new(&MuscleModel::bundled_soleus(), &MechanicsConfig::default()).expect("bundled soleus builds")
+        Self::new(&MuscleModel::bundled_soleus(), &MechanicsConfig::default())
+            .expect("bundled soleus builds")
     }
 
     /// Back to rest: rest positions, zero velocity, minimum activation, zero excitation, time 0.
@@ -773,7 +875,10 @@ impl Muscle {
     /// (v, w) seed parameters of a fibre.
     pub fn fibre_params(&self, fibre: usize) -> (f64, f64) {
         let f = &self.fibres[fibre];
-        (self.solid.knots()[1].basis_maxima()[f.j], self.solid.knots()[2].basis_maxima()[f.k])
+        (
+            self.solid.knots()[1].basis_maxima()[f.j],
+            self.solid.knots()[2].basis_maxima()[f.k],
+        )
     }
     /// The Hill model of a fibre.
     pub fn fibre_model(&self, fibre: usize) -> &HillFibre {
@@ -800,7 +905,11 @@ impl Muscle {
     /// [`MechanicsError::GroupCount`] for a wrong number of values; nothing changes then.
     pub fn set_group_excitations(&mut self, values: &[f64]) -> Result<(), MechanicsError> {
         if values.len() != self.excitation.len() {
-            return Err(MechanicsError::GroupCount { expected: self.excitation.len(), got: values.len(), names: self.group_names.join(", ") });
+            return Err(MechanicsError::GroupCount {
+                expected: self.excitation.len(),
+                got: values.len(),
+                names: self.group_names.join(", "),
+            });
         }
         for (x, &e) in self.excitation.iter_mut().zip(values) {
             *x = if e.is_nan() { 0.0 } else { e.clamp(0.0, 1.0) };
@@ -813,7 +922,11 @@ impl Muscle {
     /// # Failures
     /// [`MechanicsError::UnknownGroup`].
     pub fn set_group_excitation(&mut self, name: &str, e: f64) -> Result<(), MechanicsError> {
-        let g = self.group_names.iter().position(|n| n == name).ok_or_else(|| MechanicsError::UnknownGroup(name.into()))?;
+        let g = self
+            .group_names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| MechanicsError::UnknownGroup(name.into()))?;
         self.excitation[g] = if e.is_nan() { 0.0 } else { e.clamp(0.0, 1.0) };
         Ok(())
     }
@@ -835,7 +948,9 @@ impl Muscle {
     pub fn fibre_polyline(&self, fibre: usize, samples: usize) -> Vec<V3> {
         let (v, w) = self.fibre_params(fibre);
         let s = samples.max(2);
-        (0..s).map(|t| self.solid.eval(t as f64 / (s - 1) as f64, v, w)).collect()
+        (0..s)
+            .map(|t| self.solid.eval(t as f64 / (s - 1) as f64, v, w))
+            .collect()
     }
 
     fn target_offset(&self, t: f64) -> f64 {
@@ -855,8 +970,19 @@ impl Muscle {
     /// muscle is rolled back to its previous state, which stays valid.
     pub fn step(&mut self) -> Result<&MuscleState, StepError> {
         let h = self.config.dt;
+        // fibres of a group share excitation and (from rest) activation: integrate once per
+        // distinct (activation, excitation) pair of consecutive fibres
+        let mut last: Option<(f64, f64, f64)> = None;
         for (a, f) in self.activation.iter_mut().zip(&self.fibres) {
-            *a = self.activation_dynamics.step(*a, self.excitation[f.group], h);
+            let e = self.excitation[f.group];
+            *a = match last {
+                Some((a0, e0, a1)) if a0 == *a && e0 == e => a1,
+                _ => {
+                    let a1 = self.activation_dynamics.step(*a, e, h);
+                    last = Some((*a, e, a1));
+                    a1
+                }
+            };
         }
         self.update_fibre_forces();
         self.combine_forces();
@@ -948,8 +1074,16 @@ impl Muscle {
 
     fn check_and_update(&mut self) -> Result<(), StepError> {
         let step = self.steps;
-        if !self.x.iter().chain(&self.v).all(|p| p.iter().all(|c| c.is_finite())) {
-            return Err(StepError::NonFinite { step, what: "positions or velocities" });
+        if !self
+            .x
+            .iter()
+            .chain(&self.v)
+            .all(|p| p.iter().all(|c| c.is_finite()))
+        {
+            return Err(StepError::NonFinite {
+                step,
+                what: "positions or velocities",
+            });
         }
         if let Some(cell) = self.first_inverted_cell() {
             return Err(StepError::Inverted { step, cell });
@@ -957,20 +1091,33 @@ impl Muscle {
         self.update_geometry();
         let rel = (self.volume - self.rest_volume) / self.rest_volume;
         if !rel.is_finite() || rel.abs() > 0.5 {
-            return Err(StepError::OutOfRange { step, what: "relative volume error", value: rel });
+            return Err(StepError::OutOfRange {
+                step,
+                what: "relative volume error",
+                value: rel,
+            });
         }
         for (f, &l) in self.fibres.iter().zip(&self.fibre_len) {
             let ln = l / f.hill.params().optimal_length;
             if !(0.2..=2.5).contains(&ln) {
-                return Err(StepError::OutOfRange { step, what: "normalised fibre length", value: ln });
+                return Err(StepError::OutOfRange {
+                    step,
+                    what: "normalised fibre length",
+                    value: ln,
+                });
             }
         }
         self.update_fibre_forces();
         self.update_base_forces();
         self.combine_forces();
         self.fill_state();
-        if !self.state.force.iter().all(|c| c.is_finite()) || !self.state.potential_energy.is_finite() {
-            return Err(StepError::NonFinite { step, what: "forces" });
+        if !self.state.force.iter().all(|c| c.is_finite())
+            || !self.state.potential_energy.is_finite()
+        {
+            return Err(StepError::NonFinite {
+                step,
+                what: "forces",
+            });
         }
         Ok(())
     }
@@ -1005,7 +1152,9 @@ impl Muscle {
         apply_axis(size, 0, &self.inv[0], &self.x, &mut self.s1);
         apply_axis(size, 1, &self.inv[1], &self.s1, &mut self.s2);
         apply_axis(size, 2, &self.inv[2], &self.s2, self.solid.points_mut());
-        self.volume = self.volume_op.volume_gradient(self.solid.points(), &mut self.grad_q);
+        self.volume = self
+            .volume_op
+            .volume_gradient(self.solid.points(), &mut self.grad_q);
         // ∇_x V = B⁻ᵀ ∇_q V
         apply_axis(size, 2, &self.inv_t[2], &self.grad_q, &mut self.s1);
         apply_axis(size, 1, &self.inv_t[1], &self.s1, &mut self.s2);
@@ -1014,7 +1163,12 @@ impl Muscle {
         let nodes = self.fibre_nodes.len();
         for (f, fib) in self.fibres.iter().enumerate() {
             let range = fib.base..fib.base + nu;
-            let (l, ldot) = fibre_length(&self.fibre_nodes, &self.x[range.clone()], &self.v[range], &mut self.tangents[f * nodes..(f + 1) * nodes]);
+            let (l, ldot) = fibre_length(
+                &self.fibre_nodes,
+                &self.x[range.clone()],
+                &self.v[range],
+                &mut self.tangents[f * nodes..(f + 1) * nodes],
+            );
             self.fibre_len[f] = l;
             self.fibre_vel[f] = ldot;
         }
@@ -1022,7 +1176,9 @@ impl Muscle {
 
     fn update_fibre_forces(&mut self) {
         for (f, fib) in self.fibres.iter().enumerate() {
-            let ff = fib.hill.forces(self.fibre_len[f], self.fibre_vel[f], self.activation[f]);
+            let ff = fib
+                .hill
+                .forces(self.fibre_len[f], self.fibre_vel[f], self.activation[f]);
             self.fibre_tension[f] = ff.total();
             let st = &mut self.state.fibres[f];
             st.active_force = ff.active;
@@ -1099,15 +1255,25 @@ impl Muscle {
         s.control_points.copy_from_slice(self.solid.points());
         s.volume = self.volume;
         s.volume_error = (self.volume - self.rest_volume) / self.rest_volume;
-        s.kinetic_energy = 0.5 * self.v.iter().zip(&self.mass).map(|(v, m)| m * v.norm_squared()).sum::<f64>();
+        s.kinetic_energy = 0.5
+            * self
+                .v
+                .iter()
+                .zip(&self.mass)
+                .map(|(v, m)| m * v.norm_squared())
+                .sum::<f64>();
         s.potential_energy = self.elastic_energy;
         // force on the insertion: what the muscle exerts on its tendon edge
         s.force = if self.tendon_k > 0.0 {
-            self.driven.iter().map(|&p| (self.x[p] - self.rest_x[p] - anchor) * self.tendon_k).sum()
+            self.driven
+                .iter()
+                .map(|&p| (self.x[p] - self.rest_x[p] - anchor) * self.tendon_k)
+                .sum()
         } else {
             self.driven.iter().map(|&p| self.total_force[p]).sum()
         };
-        let origin_c = self.origin_points.iter().map(|&p| self.x[p]).sum::<V3>() / self.origin_points.len() as f64;
+        let origin_c = self.origin_points.iter().map(|&p| self.x[p]).sum::<V3>()
+            / self.origin_points.len() as f64;
         let edge_c = self.driven.iter().map(|&p| self.x[p]).sum::<V3>() / self.driven.len() as f64;
         s.muscle_tendon_length = (edge_c - origin_c).norm();
         let io = self.origin_layer;
@@ -1132,7 +1298,9 @@ impl Muscle {
                 sw += self.x[io + nu * (j + nv * kk)] * self.face_dw[k * nw + kk];
             }
             let n = sv.cross(&sw);
-            st.pennation = (t.dot(&n).abs() / (t.norm() * n.norm())).clamp(0.0, 1.0).asin();
+            st.pennation = (t.dot(&n).abs() / (t.norm() * n.norm()))
+                .clamp(0.0, 1.0)
+                .asin();
         }
         let _ = self.insertion_layer;
     }
@@ -1164,12 +1332,17 @@ mod tests {
 
     fn block() -> MuscleModel {
         // a unipennate-like slanted block: fibres along u tilted 25° from the aponeuroses
-        let solid = BSplineSolid::from_box([5, 4, 6], [3, 3, 3], V3::zeros(), V3::new(1.0, 1.0, 1.0));
+        let solid =
+            BSplineSolid::from_box([5, 4, 6], [3, 3, 3], V3::zeros(), V3::new(1.0, 1.0, 1.0));
         let tilt = 25f64.to_radians();
         let solid = solid.map_points(|p| {
             // u (x) is the fibre direction: thickness 15 mm across, shifted 15/tan along w
             let thick = 0.015;
-            V3::new(p.x * thick, p.y * 0.04, p.z * 0.08 + p.x * thick / tilt.tan())
+            V3::new(
+                p.x * thick,
+                p.y * 0.04,
+                p.z * 0.08 + p.x * thick / tilt.tan(),
+            )
         });
         MuscleModel::new("block", "posterior", solid)
     }
@@ -1182,13 +1355,19 @@ mod tests {
         assert!((total_mass - 1060.0 * s.rest_volume).abs() < 1e-12 * total_mass);
         assert!(s.volume_error.abs() < 1e-14);
         for f in &s.fibres {
-            assert!((f.pennation.to_degrees() - 25.0).abs() < 0.5, "{}", f.pennation.to_degrees());
+            assert!(
+                (f.pennation.to_degrees() - 25.0).abs() < 0.5,
+                "{}",
+                f.pennation.to_degrees()
+            );
         }
         // PCSA shares add up: Σ F_max L_opt = σ V0
-        let sum: f64 = (0..m.fibre_count()).map(|f| {
-            let p = m.fibre_model(f).params();
-            p.max_isometric_force * p.optimal_length
-        }).sum();
+        let sum: f64 = (0..m.fibre_count())
+            .map(|f| {
+                let p = m.fibre_model(f).params();
+                p.max_isometric_force * p.optimal_length
+            })
+            .sum();
         assert!((sum - 0.3e6 * s.rest_volume).abs() < 1e-9 * sum);
     }
 
@@ -1209,12 +1388,30 @@ mod tests {
     fn groups_take_their_own_excitation() {
         let mut cfg = MechanicsConfig::default();
         cfg.groups = vec![
-            crate::mechanics::GroupConfig { name: "medial".into(), v: [0.0, 0.5], w: [0.0, 1.0] },
-            crate::mechanics::GroupConfig { name: "lateral".into(), v: [0.5, 1.0], w: [0.0, 1.0] },
+            crate::mechanics::GroupConfig {
+                name: "medial".into(),
+                v: [0.0, 0.5],
+                w: [0.0, 1.0],
+            },
+            crate::mechanics::GroupConfig {
+                name: "lateral".into(),
+                v: [0.5, 1.0],
+                w: [0.0, 1.0],
+            },
         ];
         let mut m = Muscle::new(&block(), &cfg).unwrap();
-        assert_eq!(m.group_names(), &["medial".to_string(), "lateral".to_string()]);
-        assert!(matches!(m.set_group_excitations(&[1.0]), Err(MechanicsError::GroupCount { expected: 2, got: 1, .. })));
+        assert_eq!(
+            m.group_names(),
+            &["medial".to_string(), "lateral".to_string()]
+        );
+        assert!(matches!(
+            m.set_group_excitations(&[1.0]),
+            Err(MechanicsError::GroupCount {
+                expected: 2,
+                got: 1,
+                ..
+            })
+        ));
         m.set_group_excitations(&[1.0, 0.0]).unwrap();
         for _ in 0..40 {
             m.step().unwrap();

@@ -63,6 +63,8 @@ struct FaceGrid {
     s_axis: usize,
     t_axis: usize,
     sign: f64,
+    /// Constant contribution when the face is frozen (its points never move).
+    frozen: Option<f64>,
 }
 
 /// Precomputed quadrature tables for the volume of every solid with a given
@@ -115,6 +117,7 @@ impl VolumeIntegrator {
                     s_axis,
                     t_axis,
                     sign,
+                    frozen: None,
                 });
             }
         }
@@ -124,6 +127,19 @@ impl VolumeIntegrator {
             tables,
             faces,
         }
+    }
+
+    /// Freezes the face normal to `axis` at `side` (0 or 1): its control points are taken to
+    /// stay at their values in `points`, so its share of the boundary integral is computed
+    /// once and skipped afterwards (the mechanics freezes the fixed origin face).
+    ///
+    /// Afterwards [`VolumeIntegrator::volume`] is exact only while those points stay put, and
+    /// gradient entries of points on the frozen face lack its share (they are fixed anyway).
+    pub fn freeze_face(&mut self, axis: usize, side: usize, points: &[Vector3<f64>]) {
+        let f = 2 * axis + side.min(1);
+        self.faces[f].frozen = None;
+        let value = self.face_integral(f, points, None);
+        self.faces[f].frozen = Some(value);
     }
 
     /// Number of quadrature nodes of the boundary integral (a cost measure).
@@ -226,7 +242,24 @@ impl VolumeIntegrator {
             g.iter_mut().for_each(|v| *v = Vector3::zeros());
         }
         let mut vol = 0.0;
-        for face in &self.faces {
+        for f in 0..self.faces.len() {
+            vol += match self.faces[f].frozen {
+                Some(v) => v,
+                None => self.face_integral(f, points, grad.as_deref_mut()),
+            };
+        }
+        vol
+    }
+
+    fn face_integral(
+        &self,
+        f: usize,
+        points: &[Vector3<f64>],
+        mut grad: Option<&mut [Vector3<f64>]>,
+    ) -> f64 {
+        let face = &self.faces[f];
+        let mut vol = 0.0;
+        {
             let (ps, pt) = (self.degrees[face.s_axis], self.degrees[face.t_axis]);
             for qt in &self.tables[face.t_axis] {
                 for qs in &self.tables[face.s_axis] {
@@ -381,6 +414,31 @@ mod tests {
         assert!((v1 - v2).abs() < 1e-14 * v1.abs().max(1e-6), "{v1} {v2}");
         for (a, c) in g1.iter().zip(&g2) {
             assert!((a - c).norm() < 1e-13, "{a} {c}");
+        }
+    }
+
+    #[test]
+    fn frozen_face_gives_the_same_volume_and_free_gradient() {
+        let b = wavy(0.4);
+        let mut vi = VolumeIntegrator::new(&b);
+        let full = VolumeIntegrator::new(&b);
+        vi.freeze_face(0, 0, b.points());
+        // move every point off the u = 0 face
+        let mut pts = b.points().to_vec();
+        for (n, p) in pts.iter_mut().enumerate() {
+            if b.lattice_index(n)[0] != 0 {
+                *p += Vector3::new(0.001 * (n as f64).sin(), 0.0005, -0.0007 * (n as f64).cos());
+            }
+        }
+        let mut g1 = vec![Vector3::zeros(); pts.len()];
+        let mut g2 = g1.clone();
+        let v1 = vi.volume_gradient(&pts, &mut g1);
+        let v2 = full.volume_gradient(&pts, &mut g2);
+        assert!((v1 - v2).abs() < 1e-15, "{v1} {v2}");
+        for (n, (a, c)) in g1.iter().zip(&g2).enumerate() {
+            if b.lattice_index(n)[0] != 0 {
+                assert!((a - c).norm() < 1e-14);
+            }
         }
     }
 

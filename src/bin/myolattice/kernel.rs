@@ -44,13 +44,19 @@ fn read_params(path: &PathBuf) -> Result<Vec<[f64; 3]>> {
         .trim(csv::Trim::All)
         .from_path(path)
         .with_context(|| format!("cannot open {}", path.display()))?;
-    let headers = rdr.headers().with_context(|| format!("{}: cannot read header", path.display()))?.clone();
+    let headers = rdr
+        .headers()
+        .with_context(|| format!("{}: cannot read header", path.display()))?
+        .clone();
     let mut cols = [0usize; 3];
     for (c, name) in ["u", "v", "w"].iter().enumerate() {
-        cols[c] = headers
-            .iter()
-            .position(|h| h == *name)
-            .with_context(|| format!("{}: missing column `{name}` (header must contain u,v,w; got `{}`)", path.display(), headers.iter().collect::<Vec<_>>().join(",")))?;
+        cols[c] = headers.iter().position(|h| h == *name).with_context(|| {
+            format!(
+                "{}: missing column `{name}` (header must contain u,v,w; got `{}`)",
+                path.display(),
+                headers.iter().collect::<Vec<_>>().join(",")
+            )
+        })?;
     }
     let mut out = Vec::new();
     for (r, rec) in rdr.records().enumerate() {
@@ -58,10 +64,20 @@ fn read_params(path: &PathBuf) -> Result<Vec<[f64; 3]>> {
         let rec = rec.with_context(|| format!("{}: row {row}: malformed CSV", path.display()))?;
         let mut p = [0.0; 3];
         for (c, name) in ["u", "v", "w"].iter().enumerate() {
-            let text = rec.get(cols[c]).with_context(|| format!("{}: row {row}: missing field `{name}`", path.display()))?;
-            let v: f64 = text.parse().with_context(|| format!("{}: row {row}, column `{name}`: `{text}` is not a number", path.display()))?;
+            let text = rec.get(cols[c]).with_context(|| {
+                format!("{}: row {row}: missing field `{name}`", path.display())
+            })?;
+            let v: f64 = text.parse().with_context(|| {
+                format!(
+                    "{}: row {row}, column `{name}`: `{text}` is not a number",
+                    path.display()
+                )
+            })?;
             if !(0.0..=1.0).contains(&v) {
-                bail!("{}: row {row}, column `{name}`: {v} is outside the parameter domain [0, 1]", path.display());
+                bail!(
+                    "{}: row {row}, column `{name}`: {v} is outside the parameter domain [0, 1]",
+                    path.display()
+                );
             }
             p[c] = v;
         }
@@ -75,14 +91,23 @@ pub fn run_eval(a: EvalArgs) -> Result<()> {
     let model = MuscleModel::load(&a.model)?;
     let params = read_params(&a.params)?;
     let mut out: Box<dyn Write> = match &a.output {
-        Some(p) => Box::new(std::io::BufWriter::new(std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?)),
+        Some(p) => Box::new(std::io::BufWriter::new(
+            std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
+        )),
         None => Box::new(std::io::BufWriter::new(std::io::stdout().lock())),
     };
-    writeln!(out, "u,v,w,x,y,z,dx_du,dx_dv,dx_dw,dy_du,dy_dv,dy_dw,dz_du,dz_dv,dz_dw")?;
+    writeln!(
+        out,
+        "u,v,w,x,y,z,dx_du,dx_dv,dx_dw,dy_du,dy_dv,dy_dw,dz_du,dz_dv,dz_dw"
+    )?;
     let mut results = vec![Default::default(); params.len()];
     model.solid.eval_batch(&params, &mut results);
     for (p, (x, j)) in params.iter().zip(&results) {
-        write!(out, "{},{},{},{:.17e},{:.17e},{:.17e}", p[0], p[1], p[2], x.x, x.y, x.z)?;
+        write!(
+            out,
+            "{},{},{},{:.17e},{:.17e},{:.17e}",
+            p[0], p[1], p[2], x.x, x.y, x.z
+        )?;
         for r in 0..3 {
             for c in 0..3 {
                 write!(out, ",{:.17e}", j[(r, c)])?;

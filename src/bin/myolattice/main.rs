@@ -40,7 +40,10 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("info,rustdds=warn,rustdds::network::udp_sender=error,ros2_client=warn")).init();
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(
+        "info,rustdds=warn,rustdds::network::udp_sender=error,ros2_client=warn",
+    ))
+    .init();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Eval(a) => kernel::run_eval(a),
