@@ -86,6 +86,7 @@ pub struct VolumeIntegrator {
     size: [usize; 3],
     degrees: [usize; 3],
     tables: [Vec<QuadNode>; 3],
+    per_span: [usize; 3],
     faces: Vec<FaceGrid>,
 }
 
@@ -121,10 +122,12 @@ impl VolumeIntegrator {
                 });
             }
         }
+        let per_span = [0, 1, 2].map(|a| (3 * solid.degrees()[a]).div_ceil(2).max(1));
         Self {
             size,
             degrees: solid.degrees(),
             tables,
+            per_span,
             faces,
         }
     }
@@ -251,49 +254,81 @@ impl VolumeIntegrator {
         vol
     }
 
+    /// One face's share of ∮ x n_x dS (and of ∇_q V), by sum factorisation: per pair of
+    /// knot spans, contract over the s control points once per s-node, then over t.
+    /// This costs O(n (p+1)) per node instead of O((p+1)²).
     fn face_integral(
         &self,
         f: usize,
         points: &[Vector3<f64>],
         mut grad: Option<&mut [Vector3<f64>]>,
     ) -> f64 {
+        const MQ: usize = (3 * MAX_DEGREE).div_ceil(2);
         let face = &self.faces[f];
+        let (ps, pt) = (self.degrees[face.s_axis], self.degrees[face.t_axis]);
+        let (per_s, per_t) = (self.per_span[face.s_axis], self.per_span[face.t_axis]);
+        let (ts, tt) = (&self.tables[face.s_axis], &self.tables[face.t_axis]);
         let mut vol = 0.0;
-        {
-            let (ps, pt) = (self.degrees[face.s_axis], self.degrees[face.t_axis]);
-            for qt in &self.tables[face.t_axis] {
-                for qs in &self.tables[face.s_axis] {
-                    // x, and y, z with their s and t derivatives
-                    let (mut x, mut ys, mut yt, mut zs, mut zt) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut r0 = [[Vector3::<f64>::zeros(); MAX_ORDER]; MQ];
+        let mut r1 = [[Vector3::<f64>::zeros(); MAX_ORDER]; MQ];
+        // per-node gradient weights α = w c, β = w x z_t, γ = w x z_s, δ = w x y_s, ε = w x y_t
+        let mut wts = [[[0.0f64; 5]; MQ]; MQ];
+        for span_t in tt.chunks(per_t) {
+            let first_t = span_t[0].first;
+            for span_s in ts.chunks(per_s) {
+                let first_s = span_s[0].first;
+                for (m, qs) in span_s.iter().enumerate() {
                     for b in 0..=pt {
-                        let row = &face.indices[(qt.first + b) * face.ns + qs.first..];
-                        let mut r0 = Vector3::zeros();
-                        let mut r1 = Vector3::zeros();
+                        let row = &face.indices[(first_t + b) * face.ns + first_s..];
+                        let (mut a0, mut a1) = (Vector3::zeros(), Vector3::zeros());
                         for a in 0..=ps {
                             let q = &points[row[a]];
-                            r0 += q * qs.n[a];
-                            r1 += q * qs.dn[a];
+                            a0 += q * qs.n[a];
+                            a1 += q * qs.dn[a];
                         }
-                        x += qt.n[b] * r0.x;
-                        ys += qt.n[b] * r1.y;
-                        zs += qt.n[b] * r1.z;
-                        yt += qt.dn[b] * r0.y;
-                        zt += qt.dn[b] * r0.z;
+                        r0[m][b] = a0;
+                        r1[m][b] = a1;
                     }
-                    let w = face.sign * qs.weight * qt.weight;
-                    let c = ys * zt - yt * zs;
-                    vol += w * x * c;
-                    if let Some(g) = grad.as_deref_mut() {
-                        let (wc, wx) = (w * c, w * x);
+                }
+                for (m, qs) in span_s.iter().enumerate() {
+                    for (n, qt) in span_t.iter().enumerate() {
+                        let (mut x, mut ys, mut yt, mut zs, mut zt) = (0.0, 0.0, 0.0, 0.0, 0.0);
                         for b in 0..=pt {
-                            let row = &face.indices[(qt.first + b) * face.ns + qs.first..];
                             let (nb, dnb) = (qt.n[b], qt.dn[b]);
+                            x += nb * r0[m][b].x;
+                            ys += nb * r1[m][b].y;
+                            zs += nb * r1[m][b].z;
+                            yt += dnb * r0[m][b].y;
+                            zt += dnb * r0[m][b].z;
+                        }
+                        let w = face.sign * qs.weight * qt.weight;
+                        let c = ys * zt - yt * zs;
+                        vol += w * x * c;
+                        let wx = w * x;
+                        wts[m][n] = [w * c, wx * zt, wx * zs, wx * ys, wx * yt];
+                    }
+                }
+                if let Some(g) = grad.as_deref_mut() {
+                    for b in 0..=pt {
+                        let row = &face.indices[(first_t + b) * face.ns + first_s..];
+                        for (m, qs) in span_s.iter().enumerate() {
+                            // contract over the t-nodes
+                            let mut pp = [0.0f64; 5];
+                            for (n, qt) in span_t.iter().enumerate() {
+                                let (nb, dnb) = (qt.n[b], qt.dn[b]);
+                                let w5 = &wts[m][n];
+                                pp[0] += w5[0] * nb;
+                                pp[1] += w5[1] * nb;
+                                pp[2] += w5[2] * dnb;
+                                pp[3] += w5[3] * dnb;
+                                pp[4] += w5[4] * nb;
+                            }
                             for a in 0..=ps {
                                 let (na, dna) = (qs.n[a], qs.dn[a]);
                                 let gq = &mut g[row[a]];
-                                gq.x += wc * na * nb;
-                                gq.y += wx * (dna * nb * zt - na * dnb * zs);
-                                gq.z += wx * (na * dnb * ys - dna * nb * yt);
+                                gq.x += na * pp[0];
+                                gq.y += dna * pp[1] - na * pp[2];
+                                gq.z += na * pp[3] - dna * pp[4];
                             }
                         }
                     }
