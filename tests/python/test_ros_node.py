@@ -472,6 +472,12 @@ def test_demo_contracts_without_other_nodes(node_proc, rclpy_node):
     try:
         wait_until(lambda: [m for m in col.msgs() if m.mean_excitation > 0.5], 30, "demo excitation", proc=p)
         wait_until(lambda: "exc=" in p.log() and "F=" in p.log(), 5, "one-line status", proc=p)
+        # discovery can take seconds: keep collecting until the demo's cycle shows in the force
+        def force_spread():
+            ms = col.msgs()
+            return bool(ms) and max(m.tendon_force for m in ms) > min(m.tendon_force for m in ms) + 1.0
+
+        wait_until(force_spread, 30, "demo force rising and falling", proc=p)
         ms = col.msgs()
         assert max(m.tendon_force for m in ms) > min(m.tendon_force for m in ms) + 1.0
     finally:
