@@ -72,6 +72,37 @@ impl BandedCholesky {
     }
 }
 
+impl BandedCholesky {
+    /// Solves A X = B and A Y = C in one pass over the factor (six right-hand sides),
+    /// which halves the memory traffic of two separate solves.
+    pub fn solve_pair_in_place(&self, b: &mut [Vector3<f64>], c: &mut [Vector3<f64>]) {
+        let (n, bw, w) = (self.n, self.bw, self.bw + 1);
+        debug_assert!(b.len() == n && c.len() == n);
+        for i in 0..n {
+            let (mut s, mut t) = (b[i], c[i]);
+            for k in i.saturating_sub(bw)..i {
+                let l = self.l[i * w + (i - k)];
+                s -= b[k] * l;
+                t -= c[k] * l;
+            }
+            let d = self.l[i * w];
+            b[i] = s / d;
+            c[i] = t / d;
+        }
+        for i in (0..n).rev() {
+            let (mut s, mut t) = (b[i], c[i]);
+            for k in i + 1..(i + bw + 1).min(n) {
+                let l = self.l[k * w + (k - i)];
+                s -= b[k] * l;
+                t -= c[k] * l;
+            }
+            let d = self.l[i * w];
+            b[i] = s / d;
+            c[i] = t / d;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -101,9 +132,14 @@ mod tests {
         let mut b: Vec<Vector3<f64>> = (0..n)
             .map(|i| (0..n).map(|j| x[j] * dense[i][j]).sum())
             .collect();
+        let mut c = b.clone();
+        let mut d = b.clone();
         f.solve_in_place(&mut b);
         for (p, q) in b.iter().zip(&x) {
             assert!((p - q).norm() < 1e-10);
         }
+        f.solve_pair_in_place(&mut c, &mut d);
+        assert_eq!(c, b);
+        assert_eq!(d, b);
     }
 }

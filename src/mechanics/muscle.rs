@@ -1022,17 +1022,17 @@ impl Muscle {
             }
         }
         // mass damping is α M v: the α part of the diagonal was added to rhs via (1 + hα) above
-        self.system.solve_in_place(&mut self.rhs);
         if self.config.volume.enabled {
-            // Sherman–Morrison for the rank-one volume Jacobian h² k g gᵀ
+            // Sherman–Morrison for the rank-one volume Jacobian h² k g gᵀ: solve A z = r and
+            // A y = g together, then z − y (h²k gᵀz)/(1 + h²k gᵀy)
             for (f, &p) in self.free.iter().enumerate() {
                 self.gf[f] = self.grad_x[p];
             }
+            self.system.solve_pair_in_place(&mut self.rhs, &mut self.gf);
             let mut s = 0.0;
             for (f, &p) in self.free.iter().enumerate() {
                 s += self.grad_x[p].dot(&self.rhs[f]);
             }
-            self.system.solve_in_place(&mut self.gf);
             let mut gy = 0.0;
             for (f, &p) in self.free.iter().enumerate() {
                 gy += self.grad_x[p].dot(&self.gf[f]);
@@ -1042,6 +1042,8 @@ impl Muscle {
             for (r, g) in self.rhs.iter_mut().zip(&self.gf) {
                 *r -= g * coef;
             }
+        } else {
+            self.system.solve_in_place(&mut self.rhs);
         }
         for (f, &p) in self.free.iter().enumerate() {
             self.v[p] = self.rhs[f];
