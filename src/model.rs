@@ -449,9 +449,6 @@ impl MuscleModel {
         let scale = (hi - lo).iter().product::<f64>().abs();
         let grids = [0, 1, 2].map(|a| self.solid.knots()[a].distinct_breakpoints());
         let per_span = 4;
-        for (a_idx, g) in grids.iter().enumerate() {
-            let _ = (a_idx, g);
-        }
         let samples = |a: usize| -> Vec<f64> {
             let br = &grids[a];
             let mut s = Vec::new();

@@ -122,8 +122,6 @@ fn isometric_force_length_sweep_peaks_near_optimal_length() {
 /// Unit vector from the origin to the insertion at rest (the line of action).
 fn line(m: &Muscle) -> nalgebra::Vector3<f64> {
     // the force on the insertion points back towards the origin, so −F is along the line
-    let s = m.state();
-    let _ = s;
     let model = m.model();
     let size = model.solid.size();
     let pts = model.solid.points();

@@ -175,7 +175,6 @@ pub struct Muscle {
     fibre_nodes: Vec<(f64, Vec<f64>)>,
     end_row: Vec<f64>,
     origin_layer: usize,
-    insertion_layer: usize,
     face_dv: Vec<f64>,
     face_dw: Vec<f64>,
     // model data
@@ -764,7 +763,6 @@ impl Muscle {
             fibre_nodes,
             end_row,
             origin_layer,
-            insertion_layer,
             face_dv,
             face_dw,
             mass,
@@ -1304,7 +1302,6 @@ impl Muscle {
                 .clamp(0.0, 1.0)
                 .asin();
         }
-        let _ = self.insertion_layer;
     }
 }
 
