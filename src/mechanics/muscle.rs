@@ -139,6 +139,8 @@ struct Fibre {
     base: usize,
     j: usize,
     k: usize,
+    /// Seed parameters (v_j, w_k) of the streamline.
+    params: (f64, f64),
     hill: HillFibre,
     group: usize,
 }
@@ -659,6 +661,7 @@ impl Muscle {
                     base,
                     j,
                     k,
+                    params: (params[1][j], params[2][k]),
                     hill,
                     group,
                 });
@@ -872,11 +875,7 @@ impl Muscle {
     }
     /// (v, w) seed parameters of a fibre.
     pub fn fibre_params(&self, fibre: usize) -> (f64, f64) {
-        let f = &self.fibres[fibre];
-        (
-            self.solid.knots()[1].basis_maxima()[f.j],
-            self.solid.knots()[2].basis_maxima()[f.k],
-        )
+        self.fibres[fibre].params
     }
     /// The Hill model of a fibre.
     pub fn fibre_model(&self, fibre: usize) -> &HillFibre {

@@ -163,19 +163,24 @@ impl VolumeIntegrator {
         self.jacobian_integral(points, Some(grad))
     }
 
-    fn jacobian_integral(
-        &self,
-        points: &[Vector3<f64>],
-        mut grad: Option<&mut [Vector3<f64>]>,
-    ) -> f64 {
+    /// Checks the point count and clears the gradient output.
+    fn prepare(&self, points: &[Vector3<f64>], grad: Option<&mut [Vector3<f64>]>) {
         assert_eq!(
             points.len(),
             self.size.iter().product::<usize>(),
             "volume: point count"
         );
-        if let Some(g) = grad.as_deref_mut() {
+        if let Some(g) = grad {
             g.iter_mut().for_each(|v| *v = Vector3::zeros());
         }
+    }
+
+    fn jacobian_integral(
+        &self,
+        points: &[Vector3<f64>],
+        mut grad: Option<&mut [Vector3<f64>]>,
+    ) -> f64 {
+        self.prepare(points, grad.as_deref_mut());
         let [pu, pv, pw] = self.degrees;
         let [nu, nv, _] = self.size;
         let mut vol = 0.0;
@@ -236,14 +241,7 @@ impl VolumeIntegrator {
         points: &[Vector3<f64>],
         mut grad: Option<&mut [Vector3<f64>]>,
     ) -> f64 {
-        assert_eq!(
-            points.len(),
-            self.size.iter().product::<usize>(),
-            "volume: point count"
-        );
-        if let Some(g) = grad.as_deref_mut() {
-            g.iter_mut().for_each(|v| *v = Vector3::zeros());
-        }
+        self.prepare(points, grad.as_deref_mut());
         let mut vol = 0.0;
         for f in 0..self.faces.len() {
             vol += match self.faces[f].frozen {
