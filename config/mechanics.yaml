@@ -35,3 +35,8 @@ groups: []                    # excitation groups by (v, w) ranges; empty = one 
 # groups:
 #   - {name: medial, v: [0.0, 0.5], w: [0.0, 1.0]}
 #   - {name: lateral, v: [0.5, 1.0], w: [0.0, 1.0]}
+joints: []                    # joints crossed (moment-arm model, docs/kinematics.md); empty = none, at most 8
+# joints:
+#   - name: ankle_angle_r     # matched against sensor_msgs/JointState.name
+#     moment_arm: [0.05]      # r(theta) = c0 + c1 theta + ... (m, theta in rad); r = -dL/dtheta
+#     reference_angle: 0.0    # (rad) pose at which the muscle-tendon length is the rest length

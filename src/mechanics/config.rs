@@ -4,6 +4,7 @@
 //! `config/mechanics.yaml` for the documented full set.
 
 use super::activation::ActivationDynamics;
+use super::joints::JointConfig;
 use crate::model::Face;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -182,7 +183,12 @@ pub struct MechanicsConfig {
     pub insertion: InsertionConfig,
     /// Excitation groups; empty = one group named after the model region.
     pub groups: Vec<GroupConfig>,
+    /// Joints the muscle crosses (moment-arm model, see [`super::joints`]); empty = none.
+    pub joints: Vec<JointConfig>,
 }
+
+/// Most joints one muscle may cross (the shared-memory frame's torque capacity).
+pub const MAX_JOINTS: usize = 8;
 
 impl Default for MechanicsConfig {
     fn default() -> Self {
@@ -200,6 +206,7 @@ impl Default for MechanicsConfig {
             aponeurosis: AponeurosisConfig::default(),
             insertion: InsertionConfig::default(),
             groups: Vec::new(),
+            joints: Vec::new(),
         }
     }
 }
@@ -324,6 +331,53 @@ impl MechanicsConfig {
                 });
             }
         }
+        if self.joints.len() > MAX_JOINTS {
+            return Err(ConfigError {
+                field: "joints".into(),
+                value: format!("{} joints", self.joints.len()),
+                requirement: format!("at most {MAX_JOINTS} joints per muscle"),
+            });
+        }
+        for (i, j) in self.joints.iter().enumerate() {
+            let bad = |name: &str, value: String, requirement: &str| ConfigError {
+                field: format!("joints[{i}].{name}"),
+                value,
+                requirement: requirement.into(),
+            };
+            if j.name.is_empty() || j.name.len() > 31 || j.name.contains('\0') {
+                return Err(bad(
+                    "name",
+                    format!("{:?}", j.name),
+                    "must be 1 to 31 bytes without NUL",
+                ));
+            }
+            if self.joints[..i].iter().any(|o| o.name == j.name) {
+                return Err(bad("name", j.name.clone(), "must be unique"));
+            }
+            if j.moment_arm.is_empty() || j.moment_arm.len() > 8 {
+                return Err(bad(
+                    "moment_arm",
+                    format!("{:?}", j.moment_arm),
+                    "must hold 1 to 8 polynomial coefficients",
+                ));
+            }
+            for (n, c) in j.moment_arm.iter().enumerate() {
+                if !c.is_finite() || c.abs() > 1.0 {
+                    return Err(bad(
+                        &format!("moment_arm[{n}]"),
+                        c.to_string(),
+                        "must be finite with |c| <= 1 m per rad^n",
+                    ));
+                }
+            }
+            if !j.reference_angle.is_finite() || j.reference_angle.abs() > 10.0 {
+                return Err(bad(
+                    "reference_angle",
+                    j.reference_angle.to_string(),
+                    "must be finite, within ±10 rad",
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -363,6 +417,18 @@ mod tests {
         assert_eq!(e.field, "insertion.trajectory[1]");
         let e = MechanicsConfig::from_yaml_str("bogus: 1\n", "x").unwrap_err();
         assert!(e.requirement.contains("bogus"), "{e}");
+        let e = MechanicsConfig::from_yaml_str(
+            "joints:\n  - {name: ankle, moment_arm: [0.05]}\n  - {name: ankle, moment_arm: [0.02]}\n",
+            "x",
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "joints[1].name");
+        let e = MechanicsConfig::from_yaml_str(
+            "joints:\n  - {name: knee, moment_arm: [0.05, .nan]}\n",
+            "x",
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "joints[0].moment_arm[1]");
     }
 
     #[test]

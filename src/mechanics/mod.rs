@@ -8,12 +8,16 @@
 pub mod activation;
 pub mod banded;
 pub mod config;
+pub mod ensemble;
 pub mod hill;
+pub mod joints;
 pub mod muscle;
 pub mod state;
 
 pub use activation::*;
 pub use config::*;
+pub use ensemble::*;
 pub use hill::*;
+pub use joints::*;
 pub use muscle::*;
 pub use state::*;

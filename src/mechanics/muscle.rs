@@ -37,6 +37,7 @@ use super::banded::BandedCholesky;
 use super::config::{ConfigError, InsertionMode, MechanicsConfig};
 use super::hill::{HillError, HillFibre, HillParameters};
 use super::state::{FibreState, MuscleState};
+use super::joints::JointCoupling;
 use crate::model::{Face, MuscleModel};
 use crate::spline::{gauss_legendre, BSplineSolid, Collocation, FitError, VolumeIntegrator};
 use nalgebra::Vector3;
@@ -195,6 +196,7 @@ pub struct Muscle {
     line_of_action: V3,
     rest_mtl: f64,
     tendon_k: f64,
+    joints: JointCoupling,
     activation_dynamics: ActivationDynamics,
     // dynamic state
     x: Vec<V3>,
@@ -783,6 +785,7 @@ impl Muscle {
             line_of_action,
             rest_mtl,
             tendon_k,
+            joints: JointCoupling::new(config.joints.clone(), rest_mtl),
             activation_dynamics: config.activation,
             x: rest_x,
             v: vec![V3::zeros(); n],
@@ -934,6 +937,36 @@ impl Muscle {
         if length.is_finite() {
             self.length_override = Some(length);
         }
+    }
+
+    /// The joints the muscle crosses and its moment-arm model (from the config's `joints`).
+    pub fn joints(&self) -> &JointCoupling {
+        &self.joints
+    }
+
+    /// Prescribes the muscle–tendon length from joint angles (rad, one per configured joint,
+    /// in order) through the moment-arm model. Non-finite angles are ignored.
+    pub fn set_joint_angles(&mut self, angles: &[f64]) {
+        if angles.len() == self.joints.len() && angles.iter().all(|a| a.is_finite()) {
+            let l = self.joints.length(angles);
+            self.set_muscle_tendon_length(l);
+        }
+    }
+
+    /// Unit vector from the origin-face centroid to the tendon edge at rest.
+    pub fn line_of_action(&self) -> V3 {
+        self.line_of_action
+    }
+
+    /// Tendon tension (N): the insertion force along the line of action, positive when the
+    /// muscle pulls the insertion towards its origin.
+    pub fn tension(&self) -> f64 {
+        -self.state.force.dot(&self.line_of_action)
+    }
+
+    /// Joint torques τⱼ = rⱼ(θⱼ)·tension (N·m) at `angles` into `out` (one per joint).
+    pub fn joint_torques(&self, angles: &[f64], out: &mut [f64]) {
+        self.joints.torques(angles, self.tension(), out);
     }
 
     /// The state after the last step.

@@ -56,6 +56,16 @@ pub trait MuscleBackend: Send {
     fn model(&self) -> Option<&MuscleModel> {
         None
     }
+    /// The joints the muscle crosses (moment-arm model); `None` or empty: no kinematics.
+    fn joints(&self) -> Option<&crate::mechanics::JointCoupling> {
+        None
+    }
+    /// Prescribes the muscle–tendon length (m); ignored by backends without kinematics.
+    fn set_muscle_tendon_length(&mut self, _length: f64) {}
+    /// Tendon tension (N) along the line of action (default: the insertion force's magnitude).
+    fn tension(&self) -> f64 {
+        crate::interfaces::tendon_force(self.state())
+    }
 }
 
 /// Builds a [`ModelInfo`] message (header left default) from a backend.

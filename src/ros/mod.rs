@@ -7,7 +7,9 @@
 pub mod args;
 pub mod backend;
 pub mod input;
+pub mod kinematics;
 pub mod markers;
+pub mod muscles;
 pub mod node;
 pub mod qos;
 mod real;

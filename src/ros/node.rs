@@ -3,6 +3,8 @@
 use super::args::{ParamValue, RosArgs, RosArgsError};
 use super::backend::{load_backend, model_info, BackendError, BackendSpec, MuscleBackend};
 use super::input::{ActivationInput, InputConfig};
+use super::kinematics::{KinematicConfig, KinematicInput};
+use super::muscles::{MusclesFile, MusclesFileError};
 use super::qos;
 use super::settings::{self, demo_excitation, Settings};
 use crate::interfaces::builtin_interfaces::Time;
@@ -13,6 +15,7 @@ use crate::interfaces::myolattice::{
     ResetResponse,
 };
 use crate::interfaces::rosgraph_msgs::Clock;
+use crate::interfaces::sensor_msgs::JointState;
 use crate::interfaces::std_msgs::Float64MultiArray;
 use crate::interfaces::visualization_msgs::MarkerArray;
 use crate::interfaces::RosMessage;
@@ -56,6 +59,12 @@ pub enum NodeError {
     /// Shared memory could not be set up.
     #[error("shared memory: {0}")]
     Shm(String),
+    /// The muscles file is wrong.
+    #[error(transparent)]
+    Muscles(#[from] MusclesFileError),
+    /// The node stopped cleanly after persistent numerical faults.
+    #[error("numerical fault: {0}")]
+    Fault(String),
 }
 
 fn dds<E: std::fmt::Debug>(what: &str) -> impl Fn(E) -> NodeError + '_ {
@@ -65,8 +74,10 @@ fn dds<E: std::fmt::Debug>(what: &str) -> impl Fn(E) -> NodeError + '_ {
 /// What `myolattice node` was asked to do.
 #[derive(Debug, Clone, Default)]
 pub struct NodeRunOptions {
-    /// Model and mechanics config.
+    /// Model and mechanics config (one muscle).
     pub backend: BackendSpec,
+    /// A muscles file listing several muscles (instead of `backend`'s model and config).
+    pub muscles: Option<std::path::PathBuf>,
     /// Start with the demo pattern on (same as `-p demo:=true`).
     pub demo: bool,
     /// Parsed `--ros-args`.
@@ -153,25 +164,6 @@ fn from_ros(v: &ParameterValue) -> Option<ParamValue> {
     })
 }
 
-/// Every step's counters, reported on /diagnostics and in the status line.
-#[derive(Debug, Clone, Copy, Default)]
-struct LoopStats {
-    steps: u64,
-    skipped_steps: u64,
-    overrun_events: u64,
-    step_errors: u64,
-    non_finite_states: u64,
-    publish_errors: u64,
-    published: [u64; 6],
-    read_errors: u64,
-    resets: u64,
-    shm_errors: u64,
-    // Per status period.
-    max_lag: f64,
-    sum_lag: f64,
-    n_lag: u64,
-}
-
 const P_STATE: usize = 0;
 const P_WRENCH: usize = 1;
 const P_FIBRES: usize = 2;
@@ -187,6 +179,139 @@ pub fn steps_per_publish(rate: f64, dt: f64) -> u64 {
     ((1.0 / (rate * dt)).round() as u64).max(1)
 }
 
+/// Resolved names of every endpoint (after namespace and remaps).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Endpoints {
+    /// `activation`.
+    pub activation: String,
+    /// `activation_array`.
+    pub activation_array: String,
+    /// `muscle_state`.
+    pub muscle_state: String,
+    /// `tendon_force`.
+    pub tendon_force: String,
+    /// `fibre_states`.
+    pub fibre_states: String,
+    /// `control_lattice`.
+    pub control_lattice: String,
+    /// `markers`.
+    pub markers: String,
+    /// `model_info`.
+    pub model_info: String,
+    /// `muscle_tendon_length` (direct kinematic input).
+    pub muscle_tendon_length: String,
+    /// `joint_torques` (sensor_msgs/JointState efforts).
+    pub joint_torques: String,
+    /// `joint_states` (shared by every muscle of the node).
+    pub joint_states: String,
+    /// `/diagnostics`.
+    pub diagnostics: String,
+    /// `/clock`.
+    pub clock: String,
+    /// `~/reset`.
+    pub reset: String,
+}
+
+impl Endpoints {
+    /// Resolves every endpoint name for a node with one muscle.
+    pub fn resolve(ra: &RosArgs, id: &super::args::NodeIdentity) -> Result<Self, RosArgsError> {
+        Self::resolve_for(ra, id, None)
+    }
+
+    /// Resolves every endpoint name of one muscle; `muscle` = its name in a muscles file,
+    /// whose topics then live under `<muscle>/`.
+    pub fn resolve_for(
+        ra: &RosArgs,
+        id: &super::args::NodeIdentity,
+        muscle: Option<&str>,
+    ) -> Result<Self, RosArgsError> {
+        let r = |n: &str| ra.resolve_topic(n, id);
+        let m = |n: &str| match muscle {
+            Some(name) => ra.resolve_topic(&format!("{name}/{n}"), id),
+            None => ra.resolve_topic(n, id),
+        };
+        Ok(Self {
+            activation: m("activation")?,
+            activation_array: m("activation_array")?,
+            muscle_state: m("muscle_state")?,
+            tendon_force: m("tendon_force")?,
+            fibre_states: m("fibre_states")?,
+            control_lattice: m("control_lattice")?,
+            markers: m("markers")?,
+            model_info: m("model_info")?,
+            muscle_tendon_length: m("muscle_tendon_length")?,
+            joint_torques: m("joint_torques")?,
+            joint_states: r("joint_states")?,
+            diagnostics: r("/diagnostics")?,
+            clock: r("/clock")?,
+            reset: r("~/reset")?,
+        })
+    }
+}
+
+/// Per-muscle counters, reported on /diagnostics and in the status line.
+#[derive(Debug, Clone, Copy, Default)]
+struct MuscleStats {
+    step_errors: u64,
+    non_finite_states: u64,
+    publish_errors: u64,
+    published: [u64; 7],
+    read_errors: u64,
+    shm_errors: u64,
+    consecutive_faults: u64,
+}
+
+const P_TORQUES: usize = 6;
+
+/// Node-wide counters.
+#[derive(Debug, Clone, Copy, Default)]
+struct LoopStats {
+    steps: u64,
+    skipped_steps: u64,
+    overrun_events: u64,
+    read_errors: u64,
+    resets: u64,
+    shm_joint_errors: u64,
+    // Per status period.
+    max_lag: f64,
+    sum_lag: f64,
+    n_lag: u64,
+}
+
+/// What the parallel part of a step touches: the muscle and its result.
+struct Slot {
+    backend: Box<dyn MuscleBackend>,
+    result: Result<(), String>,
+}
+
+/// Everything of one muscle except its backend.
+struct Channel {
+    /// Name in the muscles file (`None`: the node's single muscle).
+    name: Option<String>,
+    /// For logs and diagnostics.
+    label: String,
+    ep: Endpoints,
+    outputs: Outputs,
+    inputs: MuscleInputs,
+    input: ActivationInput,
+    kin: KinematicInput,
+    shm: Option<crate::shm::ShmPublisher>,
+    stats: MuscleStats,
+    last_stats: MuscleStats,
+    msg_state: MuscleState,
+    msg_wrench: WrenchStamped,
+    msg_fibres: FibreStates,
+    msg_lattice: ControlLattice,
+    msg_markers: MarkerArray,
+    msg_torques: JointState,
+    scratch: Vec<nalgebra::Vector3<f64>>,
+    excitation: Vec<f64>,
+    torques: Vec<f64>,
+    last_fault_log: f64,
+    fault_logged: u64,
+    last_status_step: u64,
+}
+
 struct Outputs {
     state: Publisher<MuscleState>,
     wrench: Publisher<WrenchStamped>,
@@ -194,16 +319,23 @@ struct Outputs {
     lattice: Publisher<ControlLattice>,
     markers: Publisher<MarkerArray>,
     info: Publisher<ModelInfo>,
-    diagnostics: Publisher<DiagnosticArray>,
+    torques: Publisher<JointState>,
 }
 
-struct Inputs {
+struct MuscleInputs {
     activation: Subscription<ActivationCommand>,
     array: Subscription<Float64MultiArray>,
+    length: Subscription<Float64MultiArray>,
+}
+
+struct NodeInputs {
+    joint_states: Subscription<JointState>,
+    shm_joints: Option<crate::shm::ShmJointSubscriber>,
     /// Created when use_sim_time is first true (avoids a second /clock topic type
     /// beside ros2-client's own one while sim time is off).
     clock: Option<Subscription<Clock>>,
     reset: Server<ResetRequest, ResetResponse>,
+    diagnostics: Publisher<DiagnosticArray>,
 }
 
 fn topic_type<M: RosMessage>() -> MessageTypeName {
@@ -239,54 +371,46 @@ fn subscription<M: RosMessage>(
         .map_err(dds(fqn))
 }
 
-/// Resolved names of every endpoint (after namespace and remaps).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Endpoints {
-    /// `activation`.
-    pub activation: String,
-    /// `activation_array`.
-    pub activation_array: String,
-    /// `muscle_state`.
-    pub muscle_state: String,
-    /// `tendon_force`.
-    pub tendon_force: String,
-    /// `fibre_states`.
-    pub fibre_states: String,
-    /// `control_lattice`.
-    pub control_lattice: String,
-    /// `markers`.
-    pub markers: String,
-    /// `model_info`.
-    pub model_info: String,
-    /// `/diagnostics`.
-    pub diagnostics: String,
-    /// `/clock`.
-    pub clock: String,
-    /// `~/reset`.
-    pub reset: String,
-}
-
-impl Endpoints {
-    /// Resolves every endpoint name for a node.
-    pub fn resolve(ra: &RosArgs, id: &super::args::NodeIdentity) -> Result<Self, RosArgsError> {
-        let r = |n: &str| ra.resolve_topic(n, id);
-        Ok(Self {
-            activation: r("activation")?,
-            activation_array: r("activation_array")?,
-            muscle_state: r("muscle_state")?,
-            tendon_force: r("tendon_force")?,
-            fibre_states: r("fibre_states")?,
-            control_lattice: r("control_lattice")?,
-            markers: r("markers")?,
-            model_info: r("model_info")?,
-            diagnostics: r("/diagnostics")?,
-            clock: r("/clock")?,
-            reset: r("~/reset")?,
-        })
+/// The muscles a node simulates, with their names (`None`: the single unnamed muscle).
+fn muscle_entries(
+    opts: &NodeRunOptions,
+    settings: &Settings,
+) -> Result<(Vec<(Option<String>, BackendSpec)>, usize), NodeError> {
+    if let Some(path) = &opts.muscles {
+        if opts.backend.model.is_some() || opts.backend.config.is_some() {
+            return Err(NodeError::Parameter(
+                "--muscles cannot be combined with --model or --config (name them in the muscles file)"
+                    .into(),
+            ));
+        }
+        let f = MusclesFile::load(path)?;
+        let threads = f.threads;
+        let synthetic = opts.backend.synthetic;
+        Ok((
+            f.muscles
+                .into_iter()
+                .map(|m| {
+                    let mut spec = m.backend;
+                    spec.synthetic |= synthetic;
+                    (Some(m.name), spec)
+                })
+                .collect(),
+            threads,
+        ))
+    } else {
+        let mut spec = opts.backend.clone();
+        if spec.model.is_none() && !settings.model.is_empty() {
+            spec.model = Some(settings.model.clone().into());
+        }
+        Ok((vec![(None, spec)], 1))
     }
 }
 
 /// Runs the node until SIGINT/SIGTERM (or `duration`).
+///
+/// # Failures
+/// [`NodeError`] when it cannot start, or [`NodeError::Fault`] after a clean stop caused by
+/// persistent numerical faults.
 pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
     let ra = &opts.ros_args;
     let id = ra.node_identity("myolattice", "/")?;
@@ -307,14 +431,39 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         log::debug!("--log-level {lvl} (use RUST_LOG to change the log level)");
     }
 
-    let mut spec = opts.backend.clone();
-    if spec.model.is_none() && !settings.model.is_empty() {
-        spec.model = Some(settings.model.clone().into());
+    // --- the muscles (before any DDS entity: a bad model stops here) ---
+    let (entries, threads) = muscle_entries(&opts, &settings)?;
+    let mut slots = Vec::with_capacity(entries.len());
+    for (name, spec) in &entries {
+        let backend = load_backend(spec).map_err(|e| match name {
+            Some(n) => NodeError::Backend(BackendError::Muscle(format!("muscle '{n}': {e}"))),
+            None => NodeError::Backend(e),
+        })?;
+        slots.push(Slot {
+            backend,
+            result: Ok(()),
+        });
     }
-    let mut muscle = load_backend(&spec)?;
-    let dt = muscle.dt();
-    let groups = muscle.group_names().to_vec();
-    let mut input = ActivationInput::new(groups.clone(), input_config(&settings));
+    let dt = slots[0].backend.dt();
+    for ((name, _), s) in entries.iter().zip(&slots) {
+        if s.backend.dt() != dt {
+            return Err(NodeError::Parameter(format!(
+                "muscle '{}' has dt {} s, the first muscle {} s: all muscles of a node step together",
+                name.as_deref().unwrap_or("?"),
+                s.backend.dt(),
+                dt
+            )));
+        }
+    }
+    let threads = if threads == 0 {
+        std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(slots.len())
+    } else {
+        threads.min(slots.len())
+    };
+    let stepper =
+        crate::mechanics::Stepper::new(threads).map_err(|e| NodeError::Parameter(e.to_string()))?;
 
     // --- DDS ---
     let disc = discovery_from_env(|k| std::env::var(k).ok())?;
@@ -350,34 +499,89 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         .new_node(node_name, node_opts)
         .map_err(dds("node"))?;
 
-    let ep = Endpoints::resolve(ra, &id)?;
-    let outputs = Outputs {
-        state: publisher(&mut node, &ep.muscle_state, &qos::SENSOR)?,
-        wrench: publisher(&mut node, &ep.tendon_force, &qos::SENSOR)?,
-        fibres: publisher(&mut node, &ep.fibre_states, &qos::SENSOR)?,
-        lattice: publisher(&mut node, &ep.control_lattice, &qos::SENSOR)?,
-        markers: publisher(&mut node, &ep.markers, &qos::MARKERS)?,
-        info: publisher(&mut node, &ep.model_info, &qos::LATCHED)?,
-        diagnostics: publisher(&mut node, &ep.diagnostics, &qos::DIAGNOSTICS)?,
-    };
+    let shared = Endpoints::resolve(ra, &id)?;
+    let mut channels = Vec::with_capacity(slots.len());
+    for ((name, _), slot) in entries.iter().zip(&slots) {
+        let ep = Endpoints::resolve_for(ra, &id, name.as_deref())?;
+        let b = slot.backend.as_ref();
+        let outputs = Outputs {
+            state: publisher(&mut node, &ep.muscle_state, &qos::SENSOR)?,
+            wrench: publisher(&mut node, &ep.tendon_force, &qos::SENSOR)?,
+            fibres: publisher(&mut node, &ep.fibre_states, &qos::SENSOR)?,
+            lattice: publisher(&mut node, &ep.control_lattice, &qos::SENSOR)?,
+            markers: publisher(&mut node, &ep.markers, &qos::MARKERS)?,
+            info: publisher(&mut node, &ep.model_info, &qos::LATCHED)?,
+            torques: publisher(&mut node, &ep.joint_torques, &qos::SENSOR)?,
+        };
+        let inputs = MuscleInputs {
+            activation: subscription(&mut node, &ep.activation, &qos::COMMAND)?,
+            array: subscription(&mut node, &ep.activation_array, &qos::COMMAND)?,
+            length: subscription(&mut node, &ep.muscle_tendon_length, &qos::COMMAND)?,
+        };
+        let coupling = b.joints().cloned().unwrap_or_else(|| {
+            crate::mechanics::JointCoupling::new(Vec::new(), b.info().rest_muscle_tendon_length)
+        });
+        let joints = coupling.len();
+        let shm = if settings.shm_enable {
+            Some(open_shm(&settings, &id, name.as_deref(), b)?)
+        } else {
+            None
+        };
+        let mut msg_torques = JointState::default();
+        msg_torques.name = coupling.joints().iter().map(|j| j.name.clone()).collect();
+        let label = match name {
+            Some(n) => format!("{}/{n}", id.fully_qualified()),
+            None => id.fully_qualified(),
+        };
+        channels.push(Channel {
+            name: name.clone(),
+            label,
+            ep,
+            outputs,
+            inputs,
+            input: ActivationInput::new(b.group_names().to_vec(), input_config(&settings)),
+            kin: KinematicInput::new(coupling, kinematic_config(&settings)),
+            shm,
+            stats: MuscleStats::default(),
+            last_stats: MuscleStats::default(),
+            msg_state: MuscleState::default(),
+            msg_wrench: WrenchStamped::default(),
+            msg_fibres: FibreStates::default(),
+            msg_lattice: ControlLattice::default(),
+            msg_markers: MarkerArray::default(),
+            msg_torques,
+            scratch: Vec::new(),
+            excitation: vec![0.0; b.group_names().len().max(1)],
+            torques: vec![0.0; joints],
+            last_fault_log: f64::NEG_INFINITY,
+            fault_logged: 0,
+            last_status_step: 0,
+        });
+    }
     let mapping = match settings.reset_service_mapping.as_str() {
         "cyclone" => ServiceMapping::Cyclone,
         "basic" => ServiceMapping::Basic,
         _ => ServiceMapping::Enhanced,
     };
-    let mut inputs = Inputs {
-        activation: subscription(&mut node, &ep.activation, &qos::COMMAND)?,
-        array: subscription(&mut node, &ep.activation_array, &qos::COMMAND)?,
+    let any_joints = channels.iter().any(|c| !c.kin.coupling().is_empty());
+    let mut inputs = NodeInputs {
+        joint_states: subscription(&mut node, &shared.joint_states, &qos::KINEMATICS)?,
+        shm_joints: if settings.shm_enable && any_joints {
+            Some(open_shm_joints(&settings, &id)?)
+        } else {
+            None
+        },
         clock: None,
         reset: node
             .create_server::<ResetRequest, ResetResponse>(
                 mapping,
-                &make_name(&ep.reset)?,
+                &make_name(&shared.reset)?,
                 &ServiceTypeName::new("myolattice", "Reset"),
                 qos::SERVICE.clone(),
                 qos::SERVICE.clone(),
             )
             .map_err(dds("reset service"))?,
+        diagnostics: publisher(&mut node, &shared.diagnostics, &qos::DIAGNOSTICS)?,
     };
 
     // Spinner: graph, parameters, discovery.
@@ -391,13 +595,6 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         })
         .map_err(|e| NodeError::Dds(format!("spinner thread: {e}")))?;
 
-    // Shared memory (issue 6), published every step.
-    let mut shm = if settings.shm_enable {
-        open_shm(&settings, &id, muscle.as_ref())?
-    } else {
-        None
-    };
-
     // Signals.
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
@@ -405,24 +602,39 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             .map_err(|e| NodeError::Dds(format!("signal: {e}")))?;
     }
 
-    log::info!(
-        "node {} on domain {}{}: model '{}', {} fibres, groups [{}], dt {} ms; topics {} {} {} {} {} {} {}; service {}",
-        id.fully_qualified(),
-        disc.domain_id,
-        if disc.localhost_only { " (localhost only)" } else { "" },
-        muscle.info().name,
-        muscle.state().fibres.len(),
-        groups.join(", "),
-        dt * 1e3,
-        ep.activation,
-        ep.activation_array,
-        ep.muscle_state,
-        ep.tendon_force,
-        ep.fibre_states,
-        ep.control_lattice,
-        ep.markers,
-        ep.reset
-    );
+    for (c, s) in channels.iter().zip(&slots) {
+        let b = s.backend.as_ref();
+        let ep = &c.ep;
+        log::info!(
+            "{} on domain {}{}: model '{}', {} fibres, groups [{}], joints [{}], dt {} ms; topics {} {} {} {} {} {} {} {} {} {}; service {}",
+            c.label,
+            disc.domain_id,
+            if disc.localhost_only { " (localhost only)" } else { "" },
+            b.info().name,
+            b.state().fibres.len(),
+            b.group_names().join(", "),
+            c.msg_torques.name.join(", "),
+            dt * 1e3,
+            ep.activation,
+            ep.activation_array,
+            ep.muscle_state,
+            ep.tendon_force,
+            ep.fibre_states,
+            ep.control_lattice,
+            ep.markers,
+            ep.joint_torques,
+            ep.muscle_tendon_length,
+            shared.joint_states,
+            shared.reset
+        );
+    }
+    if channels.len() > 1 {
+        log::info!(
+            "{} muscles stepped together on {} thread(s)",
+            channels.len(),
+            stepper.threads()
+        );
+    }
 
     let mut lp = Loop {
         settings: settings.clone(),
@@ -431,13 +643,6 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         start: Instant::now(),
         wall0: Time::now(),
         stats: LoopStats::default(),
-        msg_state: MuscleState::default(),
-        msg_wrench: WrenchStamped::default(),
-        msg_fibres: FibreStates::default(),
-        msg_lattice: ControlLattice::default(),
-        msg_markers: MarkerArray::default(),
-        scratch: Vec::new(),
-        excitation: vec![0.0; groups.len().max(1)],
         total_steps: 0,
         clock: None,
         clock_origin: None,
@@ -448,31 +653,35 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         last_param_poll: 0.0,
         last_stats: LoopStats::default(),
         last_status_steps: 0,
-        last_fault_log: f64::NEG_INFINITY,
-        fault_logged: 0,
         skipped_for_stamp: 0,
+        fatal: None,
     };
-    lp.publish_info(muscle.as_ref(), &outputs);
+    for (c, s) in channels.iter_mut().zip(&slots) {
+        lp.publish_info(c, s.backend.as_ref());
+    }
     let catchup_warn = std::cell::Cell::new(f64::NEG_INFINITY);
 
     // --- the loop ---
     let mut paced_steps: u64 = 0;
-    while !stop.load(Ordering::Relaxed) {
+    while !stop.load(Ordering::Relaxed) && lp.fatal.is_none() {
         let now = lp.start.elapsed().as_secs_f64();
         if let Some(d) = opts.duration {
             if now >= d {
                 break;
             }
         }
-        lp.poll_inputs(&inputs, &mut input, muscle.as_mut(), &outputs, now);
+        lp.poll_inputs(&mut inputs, &mut channels, &mut slots, now);
         if now - lp.last_param_poll >= 0.1 {
             lp.last_param_poll = now;
             if let Some(new) = read_settings(&node) {
                 if new != lp.settings {
                     log::info!("parameters changed");
-                    input.set_config(input_config(&new));
-                    if new.demo != lp.settings.demo && !new.demo {
-                        input.set_all(0.0);
+                    for c in &mut channels {
+                        c.input.set_config(input_config(&new));
+                        c.kin.set_config(kinematic_config(&new));
+                        if new.demo != lp.settings.demo && !new.demo {
+                            c.input.set_all(0.0);
+                        }
                     }
                     lp.settings = new;
                 }
@@ -480,15 +689,15 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         }
         settings = lp.settings.clone();
         if settings.use_sim_time && inputs.clock.is_none() {
-            match subscription::<Clock>(&mut node, &ep.clock, &qos::CLOCK) {
+            match subscription::<Clock>(&mut node, &shared.clock, &qos::CLOCK) {
                 Ok(s) => {
                     log::info!(
                         "use_sim_time: following {} (rosgraph_msgs/msg/Clock)",
-                        ep.clock
+                        shared.clock
                     );
                     inputs.clock = Some(s);
                 }
-                Err(e) => log::error!("cannot subscribe to {}: {e}", ep.clock),
+                Err(e) => log::error!("cannot subscribe to {}: {e}", shared.clock),
             }
         }
         // How many steps are due?
@@ -527,11 +736,14 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             target
         };
         for _ in 0..n {
-            lp.step_once(muscle.as_mut(), &mut input, &outputs, shm.as_mut(), now);
+            lp.step_all(&mut channels, &mut slots, &stepper, now);
             if settings.use_sim_time {
                 lp.sim_steps_since_origin += 1;
             } else {
                 paced_steps += 1;
+            }
+            if lp.fatal.is_some() {
+                break;
             }
         }
         if n > 0 && !settings.use_sim_time {
@@ -541,18 +753,22 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             lp.stats.n_lag += 1;
         }
         let now2 = lp.start.elapsed().as_secs_f64();
-        if settings.diagnostics_rate > 0.0 && now2 - lp.last_diag >= 1.0 / settings.diagnostics_rate
+        if lp.fatal.is_some()
+            || (settings.diagnostics_rate > 0.0
+                && now2 - lp.last_diag >= 1.0 / settings.diagnostics_rate)
         {
             lp.last_diag = now2;
-            lp.publish_diagnostics(muscle.as_ref(), &input, &outputs, shm.is_some());
+            lp.publish_diagnostics(&mut channels, &slots, &inputs);
         }
         if settings.marker_rate > 0.0 && now2 - lp.last_marker >= 1.0 / settings.marker_rate {
             lp.last_marker = now2;
-            lp.publish_markers(muscle.as_ref(), &outputs);
+            for (c, s) in channels.iter_mut().zip(&slots) {
+                lp.publish_markers(c, s.backend.as_ref());
+            }
         }
         if now2 - lp.last_status >= 1.0 {
             lp.last_status = now2;
-            lp.status_line(muscle.as_ref(), &input, now2);
+            lp.status_lines(&mut channels, &slots, now2);
         }
         // Sleep to the next deadline.
         let next = if settings.use_sim_time {
@@ -561,7 +777,7 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             (paced_steps + 1) as f64 * dt
         };
         let wait = next - lp.start.elapsed().as_secs_f64();
-        if wait > 0.0 {
+        if wait > 0.0 && lp.fatal.is_none() {
             std::thread::sleep(Duration::from_secs_f64(wait.min(0.01)));
         }
     }
@@ -571,10 +787,16 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         lp.id.fully_qualified(),
         lp.stats.steps,
         lp.stats.skipped_steps,
-        lp.stats.step_errors
+        channels.iter().map(|c| c.stats.step_errors).sum::<u64>()
     );
-    drop(shm.take());
-    drop(outputs);
+    if lp.fatal.is_some() {
+        // Let the last ERROR diagnostics reach reliable readers before the writers go.
+        std::thread::sleep(Duration::from_millis(300));
+    }
+    for c in &mut channels {
+        drop(c.shm.take());
+    }
+    drop(channels);
     drop(inputs);
     // Dropping the node stops its spinner.
     drop(node);
@@ -586,14 +808,30 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         let _ = spin_thread.join();
     }
     drop(context);
-    log::info!("stopped");
-    Ok(())
+    match lp.fatal.take() {
+        Some(reason) => {
+            log::error!("stopped: {reason}");
+            Err(NodeError::Fault(reason))
+        }
+        None => {
+            log::info!("stopped");
+            Ok(())
+        }
+    }
 }
 
 fn input_config(s: &Settings) -> InputConfig {
     InputConfig {
         timeout: s.input_timeout,
         decay_time: s.stale_decay_time,
+        warn_interval: s.warn_interval,
+    }
+}
+
+fn kinematic_config(s: &Settings) -> KinematicConfig {
+    KinematicConfig {
+        timeout: s.kinematics_timeout,
+        max_extrapolation: s.kinematics_max_extrapolation,
         warn_interval: s.warn_interval,
     }
 }
@@ -613,15 +851,8 @@ fn read_settings(node: &Node) -> Option<Settings> {
     Settings::from_map(&m).ok()
 }
 
-fn open_shm(
-    s: &Settings,
-    id: &super::args::NodeIdentity,
-    muscle: &dyn MuscleBackend,
-) -> Result<Option<crate::shm::ShmPublisher>, NodeError> {
-    use crate::shm::{service_name_for, ShmConfig, ShmLayout, ShmPublisher};
-    let name =
-        service_name_for(&id.namespace, &id.name).map_err(|e| NodeError::Shm(e.to_string()))?;
-    let mut cfg = ShmConfig::new(name.clone());
+fn shm_config(s: &Settings, name: String) -> crate::shm::ShmConfig {
+    let mut cfg = crate::shm::ShmConfig::new(name);
     cfg.max_subscribers = s.shm_max_subscribers;
     if !s.shm_prefix.is_empty() {
         cfg.prefix = Some(s.shm_prefix.clone());
@@ -629,10 +860,57 @@ fn open_shm(
     if !s.shm_root_path.is_empty() {
         cfg.root_path = Some(s.shm_root_path.clone().into());
     }
-    let layout = ShmLayout::for_state(muscle.state(), muscle.info().model_hash);
+    cfg
+}
+
+/// The shared-memory state service of a muscle: `<ns>/<node>/shm_state`, or
+/// `<ns>/<node>/<muscle>/shm_state` for a named muscle.
+pub fn shm_service_name(
+    id: &super::args::NodeIdentity,
+    muscle: Option<&str>,
+) -> Result<String, NodeError> {
+    use crate::shm::service_name_for;
+    match muscle {
+        None => service_name_for(&id.namespace, &id.name),
+        Some(m) => service_name_for(&format!("{}/{}", id.namespace, id.name), m),
+    }
+    .map_err(|e| NodeError::Shm(e.to_string()))
+}
+
+/// The shared-memory kinematic input service of a node: `<ns>/<node>/shm_joint_state`.
+pub fn shm_joint_service_name(id: &super::args::NodeIdentity) -> Result<String, NodeError> {
+    let state = shm_service_name(id, None)?;
+    Ok(format!(
+        "{}shm_joint_state",
+        state.trim_end_matches("shm_state")
+    ))
+}
+
+fn open_shm(
+    s: &Settings,
+    id: &super::args::NodeIdentity,
+    muscle: Option<&str>,
+    b: &dyn MuscleBackend,
+) -> Result<crate::shm::ShmPublisher, NodeError> {
+    use crate::shm::{ShmLayout, ShmPublisher};
+    let name = shm_service_name(id, muscle)?;
+    let cfg = shm_config(s, name.clone());
+    let layout = ShmLayout::for_state(b.state(), b.info().model_hash);
     let p = ShmPublisher::new(&cfg, &layout).map_err(|e| NodeError::Shm(format!("{name}: {e}")))?;
     log::info!("shared memory: iceoryx2 service {name}");
-    Ok(Some(p))
+    Ok(p)
+}
+
+fn open_shm_joints(
+    s: &Settings,
+    id: &super::args::NodeIdentity,
+) -> Result<crate::shm::ShmJointSubscriber, NodeError> {
+    let name = shm_joint_service_name(id)?;
+    let cfg = shm_config(s, name.clone());
+    let sub = crate::shm::ShmJointSubscriber::new(&cfg)
+        .map_err(|e| NodeError::Shm(format!("{name}: {e}")))?;
+    log::info!("shared memory: kinematic input on iceoryx2 service {name}");
+    Ok(sub)
 }
 
 struct Loop {
@@ -642,13 +920,6 @@ struct Loop {
     start: Instant,
     wall0: Time,
     stats: LoopStats,
-    msg_state: MuscleState,
-    msg_wrench: WrenchStamped,
-    msg_fibres: FibreStates,
-    msg_lattice: ControlLattice,
-    msg_markers: MarkerArray,
-    scratch: Vec<nalgebra::Vector3<f64>>,
-    excitation: Vec<f64>,
     total_steps: u64,
     clock: Option<i64>,
     clock_origin: Option<i64>,
@@ -659,10 +930,10 @@ struct Loop {
     last_param_poll: f64,
     last_stats: LoopStats,
     last_status_steps: u64,
-    last_fault_log: f64,
-    fault_logged: u64,
     /// Steps skipped while behind real time: stamps keep following the wall clock.
     skipped_for_stamp: u64,
+    /// Set when persistent faults stop the node.
+    fatal: Option<String>,
 }
 
 impl Loop {
@@ -685,33 +956,79 @@ impl Loop {
 
     fn poll_inputs(
         &mut self,
-        inputs: &Inputs,
-        input: &mut ActivationInput,
-        muscle: &mut dyn MuscleBackend,
-        outputs: &Outputs,
+        inputs: &mut NodeInputs,
+        channels: &mut [Channel],
+        slots: &mut [Slot],
         now: f64,
     ) {
-        for _ in 0..1000 {
-            match inputs.activation.take() {
-                Ok(Some((cmd, _))) => {
-                    let _ = input.apply_command(now, &cmd);
+        for c in channels.iter_mut() {
+            for _ in 0..1000 {
+                match c.inputs.activation.take() {
+                    Ok(Some((cmd, _))) => {
+                        let _ = c.input.apply_command(now, &cmd);
+                    }
+                    Ok(None) => break,
+                    Err(e) => {
+                        c.stats.read_errors += 1;
+                        c.input.note_undecodable(now, &format!("{e:?}"));
+                    }
                 }
-                Ok(None) => break,
-                Err(e) => {
-                    self.stats.read_errors += 1;
-                    input.note_undecodable(now, &format!("{e:?}"));
+            }
+            for _ in 0..1000 {
+                match c.inputs.array.take() {
+                    Ok(Some((arr, _))) => {
+                        let _ = c.input.apply_array(now, &arr.data, arr.layout.data_offset);
+                    }
+                    Ok(None) => break,
+                    Err(e) => {
+                        c.stats.read_errors += 1;
+                        c.input.note_undecodable(now, &format!("{e:?}"));
+                    }
+                }
+            }
+            for _ in 0..1000 {
+                match c.inputs.length.take() {
+                    Ok(Some((arr, _))) => {
+                        let _ = c.kin.apply_length(now, &arr.data);
+                    }
+                    Ok(None) => break,
+                    Err(_) => c.stats.read_errors += 1,
                 }
             }
         }
         for _ in 0..1000 {
-            match inputs.array.take() {
-                Ok(Some((arr, _))) => {
-                    let _ = input.apply_array(now, &arr.data, arr.layout.data_offset);
+            match inputs.joint_states.take() {
+                Ok(Some((js, _))) => {
+                    for c in channels.iter_mut() {
+                        if !c.kin.coupling().is_empty() {
+                            let _ = c.kin.apply_joint_state(now, &js.name, &js.position, &js.velocity);
+                        }
+                    }
                 }
                 Ok(None) => break,
                 Err(e) => {
                     self.stats.read_errors += 1;
-                    input.note_undecodable(now, &format!("{e:?}"));
+                    if self.stats.read_errors < 5 {
+                        log::warn!("undecodable JointState: {e:?}");
+                    }
+                }
+            }
+        }
+        if let Some(sub) = inputs.shm_joints.as_mut() {
+            match sub.latest() {
+                Ok(Some(js)) => {
+                    for c in channels.iter_mut() {
+                        if !c.kin.coupling().is_empty() {
+                            let _ = c.kin.apply_lookup(now, |n| js.find(n));
+                        }
+                    }
+                }
+                Ok(None) => {}
+                Err(e) => {
+                    self.stats.shm_joint_errors += 1;
+                    if self.stats.shm_joint_errors < 5 {
+                        log::warn!("shared-memory joint state: {e}");
+                    }
                 }
             }
         }
@@ -743,9 +1060,11 @@ impl Loop {
         for _ in 0..100 {
             match inputs.reset.receive_request() {
                 Ok(Some((rid, req))) => {
-                    muscle.reset();
-                    if req.clear_excitation {
-                        input.clear();
+                    for (c, s) in channels.iter_mut().zip(slots.iter_mut()) {
+                        s.backend.reset();
+                        if req.clear_excitation {
+                            c.input.clear();
+                        }
                     }
                     self.stats.resets += 1;
                     log::info!("reset to rest (clear_excitation: {})", req.clear_excitation);
@@ -756,7 +1075,9 @@ impl Loop {
                     if let Err(e) = inputs.reset.send_response(rid, resp) {
                         log::warn!("reset response failed: {e:?}");
                     }
-                    self.publish_info(muscle, outputs);
+                    for (c, s) in channels.iter_mut().zip(slots.iter()) {
+                        self.publish_info(c, s.backend.as_ref());
+                    }
                 }
                 Ok(None) => break,
                 Err(e) => {
@@ -768,249 +1089,326 @@ impl Loop {
         }
     }
 
-    fn step_once(
+    /// One step of every muscle: inputs (sequential), the mechanics (in parallel), outputs.
+    fn step_all(
         &mut self,
-        muscle: &mut dyn MuscleBackend,
-        input: &mut ActivationInput,
-        outputs: &Outputs,
-        shm: Option<&mut crate::shm::ShmPublisher>,
+        channels: &mut [Channel],
+        slots: &mut [Slot],
+        stepper: &crate::mechanics::Stepper,
         now: f64,
     ) {
         let dt = self.dt;
         let sim_t = self.total_steps as f64 * dt;
-        input.tick(now, dt);
-        let fresh = input.age(now).is_some_and(|a| {
-            a <= self.settings.input_timeout || self.settings.input_timeout <= 0.0
-        });
-        if self.settings.demo && !fresh {
-            let e = demo_excitation(sim_t, self.settings.demo_period, self.settings.demo_max);
-            self.excitation.iter_mut().for_each(|x| *x = e);
-        } else {
-            self.excitation.copy_from_slice(input.output());
-        }
-        if let Err(e) = muscle.set_group_excitations(&self.excitation) {
-            self.stats.step_errors += 1;
-            log::warn!("set excitation failed: {e}");
-        }
-        if let Err(e) = muscle.step() {
-            self.stats.step_errors += 1;
-            if now - self.last_fault_log >= self.settings.warn_interval {
-                let extra = self.stats.step_errors - self.fault_logged;
-                self.fault_logged = self.stats.step_errors;
-                self.last_fault_log = now;
-                log::error!(
-                    "step failed ({e}); resetting the muscle to rest ({} step errors so far, {} since the last report)",
-                    self.stats.step_errors,
-                    extra
-                );
+        for (c, s) in channels.iter_mut().zip(slots.iter_mut()) {
+            c.input.tick(now, dt);
+            let fresh = c.input.age(now).is_some_and(|a| {
+                a <= self.settings.input_timeout || self.settings.input_timeout <= 0.0
+            });
+            if self.settings.demo && !fresh {
+                let e = demo_excitation(sim_t, self.settings.demo_period, self.settings.demo_max);
+                c.excitation.iter_mut().for_each(|x| *x = e);
+            } else {
+                c.excitation.copy_from_slice(c.input.output());
             }
-            muscle.reset();
+            if let Err(e) = s.backend.set_group_excitations(&c.excitation) {
+                c.stats.step_errors += 1;
+                log::warn!("{}: set excitation failed: {e}", c.label);
+            }
+            if let Some(l) = c.kin.tick(now) {
+                s.backend.set_muscle_tendon_length(l);
+            }
         }
+        stepper.for_each_mut(slots, |s| s.result = s.backend.step());
         self.total_steps += 1;
         self.stats.steps += 1;
-        let state = muscle.state();
-        if !state_is_finite(state) {
-            self.stats.non_finite_states += 1;
-            if now - self.last_fault_log >= self.settings.warn_interval {
-                self.last_fault_log = now;
-                log::error!(
-                    "non-finite muscle state; resetting to rest, nothing published ({} so far)",
-                    self.stats.non_finite_states
-                );
-            }
-            muscle.reset();
+        let stamp = self.stamp();
+        for (c, s) in channels.iter_mut().zip(slots.iter_mut()) {
+            self.finish_step(c, s, stamp, now);
+        }
+    }
+
+    fn fault(&mut self, c: &mut Channel, s: &mut Slot, now: f64, what: String) {
+        c.stats.consecutive_faults += 1;
+        if now - c.last_fault_log >= self.settings.warn_interval {
+            let extra = c.stats.step_errors + c.stats.non_finite_states - c.fault_logged;
+            c.fault_logged = c.stats.step_errors + c.stats.non_finite_states;
+            c.last_fault_log = now;
+            log::error!(
+                "{}: {what}; resetting the muscle to rest ({} faults so far, {extra} since the last report)",
+                c.label,
+                c.fault_logged,
+            );
+        }
+        s.backend.reset();
+        let limit = self.settings.max_consecutive_faults as u64;
+        if c.stats.consecutive_faults >= limit && self.fatal.is_none() {
+            self.fatal = Some(format!(
+                "{}: {limit} failed steps in a row even after resets to rest ({what}); stopping",
+                c.label
+            ));
+        }
+    }
+
+    fn finish_step(&mut self, c: &mut Channel, s: &mut Slot, stamp: Time, now: f64) {
+        let dt = self.dt;
+        if let Err(e) = std::mem::replace(&mut s.result, Ok(())) {
+            c.stats.step_errors += 1;
+            self.fault(c, s, now, format!("step failed ({e})"));
             return;
         }
-        if let Some(shm) = shm {
-            if let Err(e) = shm.publish(state) {
-                self.stats.shm_errors += 1;
-                if self.stats.shm_errors < 5 {
-                    log::warn!("shared-memory publish failed: {e}");
+        if !state_is_finite(s.backend.state()) {
+            c.stats.non_finite_states += 1;
+            self.fault(c, s, now, "non-finite muscle state, nothing published".into());
+            return;
+        }
+        c.stats.consecutive_faults = 0;
+        let b = s.backend.as_ref();
+        let state = b.state();
+        if !c.torques.is_empty() {
+            c.kin
+                .coupling()
+                .torques(c.kin.angles(), b.tension(), &mut c.torques);
+            if !c.torques.iter().all(|t| t.is_finite()) {
+                c.torques.iter_mut().for_each(|t| *t = 0.0);
+            }
+        }
+        if let Some(shm) = c.shm.as_mut() {
+            if let Err(e) = shm.publish_with_torques(state, &c.torques) {
+                c.stats.shm_errors += 1;
+                if c.stats.shm_errors < 5 {
+                    log::warn!("{}: shared-memory publish failed: {e}", c.label);
                 }
             }
         }
-        let stamp = self.stamp();
-        let frame = self.settings.frame_id.clone();
+        let frame = &self.settings.frame_id;
         let k = self.total_steps;
         let every = |rate: f64| {
             let n = steps_per_publish(rate, dt);
             n > 0 && k % n == 0
         };
+        let mut sent = |which: usize, ok: bool| {
+            if ok {
+                c.stats.published[which] += 1;
+            } else {
+                c.stats.publish_errors += 1;
+            }
+        };
         if every(self.settings.state_rate) {
-            self.msg_state.fill_from(state, stamp, &frame);
-            self.msg_wrench.fill_from(state, stamp, &frame);
-            self.send(
-                P_STATE,
-                outputs.state.publish(self.msg_state.clone()).is_ok(),
-            );
-            self.send(
-                P_WRENCH,
-                outputs.wrench.publish(self.msg_wrench.clone()).is_ok(),
-            );
+            c.msg_state.fill_from(state, stamp, frame);
+            c.msg_wrench.fill_from(state, stamp, frame);
+            sent(P_STATE, c.outputs.state.publish(c.msg_state.clone()).is_ok());
+            sent(P_WRENCH, c.outputs.wrench.publish(c.msg_wrench.clone()).is_ok());
+            if !c.torques.is_empty() {
+                let m = &mut c.msg_torques;
+                m.header.set(stamp, frame);
+                m.position.clear();
+                m.position.extend_from_slice(c.kin.angles());
+                m.velocity.clear();
+                m.velocity.extend_from_slice(c.kin.velocities());
+                m.effort.clear();
+                m.effort.extend_from_slice(&c.torques);
+                sent(P_TORQUES, c.outputs.torques.publish(m.clone()).is_ok());
+            }
         }
         if every(self.settings.fibre_rate) {
-            self.msg_fibres.fill_from(state, stamp, &frame);
-            self.send(
-                P_FIBRES,
-                outputs.fibres.publish(self.msg_fibres.clone()).is_ok(),
-            );
+            c.msg_fibres.fill_from(state, stamp, frame);
+            sent(P_FIBRES, c.outputs.fibres.publish(c.msg_fibres.clone()).is_ok());
         }
         if every(self.settings.lattice_rate) {
-            self.msg_lattice.fill_from(state, stamp, &frame);
-            self.send(
+            c.msg_lattice.fill_from(state, stamp, frame);
+            sent(
                 P_LATTICE,
-                outputs.lattice.publish(self.msg_lattice.clone()).is_ok(),
+                c.outputs.lattice.publish(c.msg_lattice.clone()).is_ok(),
             );
         }
     }
 
-    fn send(&mut self, which: usize, ok: bool) {
-        if ok {
-            self.stats.published[which] += 1;
-        } else {
-            self.stats.publish_errors += 1;
-        }
-    }
-
-    fn publish_info(&mut self, muscle: &dyn MuscleBackend, outputs: &Outputs) {
+    fn publish_info(&mut self, c: &mut Channel, muscle: &dyn MuscleBackend) {
         let mut info = model_info(
             muscle,
             self.settings.state_rate.min(1.0 / self.dt),
             self.settings.marker_rate,
         );
         info.header.set(self.stamp(), &self.settings.frame_id);
-        if let Err(e) = outputs.info.publish(info) {
-            log::warn!("model_info publish failed: {e:?}");
+        if let Err(e) = c.outputs.info.publish(info) {
+            log::warn!("{}: model_info publish failed: {e:?}", c.label);
         }
     }
 
-    fn publish_markers(&mut self, muscle: &dyn MuscleBackend, outputs: &Outputs) {
+    fn publish_markers(&mut self, c: &mut Channel, muscle: &dyn MuscleBackend) {
         let stamp = self.stamp();
         super::markers::build(
             muscle,
             &self.settings,
             stamp,
-            &mut self.msg_markers,
-            &mut self.scratch,
+            &mut c.msg_markers,
+            &mut c.scratch,
         );
-        let ok = outputs.markers.publish(self.msg_markers.clone()).is_ok();
-        self.send(P_MARKERS, ok);
+        if c.outputs.markers.publish(c.msg_markers.clone()).is_ok() {
+            c.stats.published[P_MARKERS] += 1;
+        } else {
+            c.stats.publish_errors += 1;
+        }
     }
 
-    fn publish_diagnostics(
-        &mut self,
-        muscle: &dyn MuscleBackend,
-        input: &ActivationInput,
-        outputs: &Outputs,
-        shm: bool,
-    ) {
-        let c = input.counters();
-        let st = &self.stats;
-        let rejected = c.non_finite + c.wrong_length + c.unknown_group + c.undecodable;
-        let last = &self.last_stats;
-        let recent_skips = st.skipped_steps > last.skipped_steps;
-        let (level, message) = if st.non_finite_states > 0 || st.step_errors > last.step_errors {
-            (
-                DiagnosticStatus::ERROR,
-                "numerical fault: muscle was reset to rest".to_string(),
-            )
-        } else if input.is_stale() {
-            (
-                DiagnosticStatus::WARN,
-                "activation input stale: excitation decaying to 0".to_string(),
-            )
-        } else if recent_skips {
-            (
-                DiagnosticStatus::WARN,
-                "simulation fell behind real time".to_string(),
-            )
-        } else {
-            (DiagnosticStatus::OK, "running".to_string())
-        };
-        let s = muscle.state();
-        let mean_lag = if st.n_lag > 0 {
-            st.sum_lag / st.n_lag as f64
-        } else {
-            0.0
-        };
-        let values = vec![
-            KeyValue::new("steps", st.steps),
-            KeyValue::new("sim_time_s", format!("{:.6}", s.time)),
-            KeyValue::new("dt_s", self.dt),
-            KeyValue::new(
-                "tendon_force_N",
-                format!("{:.3}", crate::interfaces::tendon_force(s)),
-            ),
-            KeyValue::new("volume_error", format!("{:.3e}", s.volume_error)),
-            KeyValue::new("commands_received", c.received),
-            KeyValue::new("commands_accepted", c.accepted),
-            KeyValue::new("rejected_non_finite", c.non_finite),
-            KeyValue::new("clamped_out_of_range", c.out_of_range),
-            KeyValue::new("rejected_wrong_length", c.wrong_length),
-            KeyValue::new("rejected_unknown_group", c.unknown_group),
-            KeyValue::new("rejected_undecodable", c.undecodable),
-            KeyValue::new("rejected_total", rejected),
-            KeyValue::new("stale_events", c.stale_events),
-            KeyValue::new("input_stale", input.is_stale()),
-            KeyValue::new("burst_coalesced", c.coalesced),
-            KeyValue::new("skipped_steps", st.skipped_steps),
-            KeyValue::new("overrun_events", st.overrun_events),
-            KeyValue::new("max_lag_ms", format!("{:.3}", st.max_lag * 1e3)),
-            KeyValue::new("mean_lag_ms", format!("{:.3}", mean_lag * 1e3)),
-            KeyValue::new("step_errors", st.step_errors),
-            KeyValue::new("non_finite_states", st.non_finite_states),
-            KeyValue::new("publish_errors", st.publish_errors),
-            KeyValue::new("read_errors", st.read_errors),
-            KeyValue::new("resets", st.resets),
-            KeyValue::new("published_muscle_state", st.published[P_STATE]),
-            KeyValue::new("published_tendon_force", st.published[P_WRENCH]),
-            KeyValue::new("published_fibre_states", st.published[P_FIBRES]),
-            KeyValue::new("published_control_lattice", st.published[P_LATTICE]),
-            KeyValue::new("published_markers", st.published[P_MARKERS]),
-            KeyValue::new("shm_enabled", shm),
-            KeyValue::new("shm_errors", st.shm_errors),
-            KeyValue::new("demo", self.settings.demo),
-            KeyValue::new("use_sim_time", self.settings.use_sim_time),
-        ];
-        let msg = DiagnosticArray {
-            header: crate::interfaces::std_msgs::Header::new(self.stamp(), ""),
-            status: vec![DiagnosticStatus {
+    fn publish_diagnostics(&mut self, channels: &mut [Channel], slots: &[Slot], inputs: &NodeInputs) {
+        let st = self.stats;
+        let recent_skips = st.skipped_steps > self.last_stats.skipped_steps;
+        let mut status = Vec::with_capacity(channels.len());
+        for (c, s) in channels.iter_mut().zip(slots) {
+            let muscle = s.backend.as_ref();
+            let ic = c.input.counters();
+            let kc = c.kin.counters();
+            let ms = &c.stats;
+            let last = &c.last_stats;
+            let rejected = ic.non_finite + ic.wrong_length + ic.unknown_group + ic.undecodable;
+            let kin_rejected = kc.missing_joint + kc.invalid_value + kc.wrong_length;
+            let faults = ms.step_errors + ms.non_finite_states;
+            let (level, message) = if let Some(f) = &self.fatal {
+                (DiagnosticStatus::ERROR, format!("stopped: {f}"))
+            } else if faults > last.step_errors + last.non_finite_states {
+                (
+                    DiagnosticStatus::ERROR,
+                    "numerical fault: muscle was reset to rest".to_string(),
+                )
+            } else if c.input.is_stale() {
+                (
+                    DiagnosticStatus::WARN,
+                    "activation input stale: excitation decaying to 0".to_string(),
+                )
+            } else if c.kin.is_stale() {
+                (
+                    DiagnosticStatus::WARN,
+                    "kinematics stale: holding the last muscle–tendon length".to_string(),
+                )
+            } else if recent_skips {
+                (
+                    DiagnosticStatus::WARN,
+                    "simulation fell behind real time".to_string(),
+                )
+            } else {
+                (DiagnosticStatus::OK, "running".to_string())
+            };
+            let state = muscle.state();
+            let mean_lag = if st.n_lag > 0 {
+                st.sum_lag / st.n_lag as f64
+            } else {
+                0.0
+            };
+            let mut values = vec![
+                KeyValue::new("steps", st.steps),
+                KeyValue::new("sim_time_s", format!("{:.6}", state.time)),
+                KeyValue::new("dt_s", self.dt),
+                KeyValue::new(
+                    "tendon_force_N",
+                    format!("{:.3}", crate::interfaces::tendon_force(state)),
+                ),
+                KeyValue::new("tension_N", format!("{:.3}", muscle.tension())),
+                KeyValue::new(
+                    "muscle_tendon_length_m",
+                    format!("{:.6}", state.muscle_tendon_length),
+                ),
+                KeyValue::new("volume_error", format!("{:.3e}", state.volume_error)),
+                KeyValue::new("commands_received", ic.received),
+                KeyValue::new("commands_accepted", ic.accepted),
+                KeyValue::new("rejected_non_finite", ic.non_finite),
+                KeyValue::new("clamped_out_of_range", ic.out_of_range),
+                KeyValue::new("rejected_wrong_length", ic.wrong_length),
+                KeyValue::new("rejected_unknown_group", ic.unknown_group),
+                KeyValue::new("rejected_undecodable", ic.undecodable),
+                KeyValue::new("rejected_total", rejected),
+                KeyValue::new("stale_events", ic.stale_events),
+                KeyValue::new("input_stale", c.input.is_stale()),
+                KeyValue::new("burst_coalesced", ic.coalesced),
+                KeyValue::new("kinematics_received", kc.received),
+                KeyValue::new("kinematics_accepted", kc.accepted),
+                KeyValue::new("kinematics_rejected", kin_rejected),
+                KeyValue::new("kinematics_stale", c.kin.is_stale()),
+                KeyValue::new("kinematics_stale_events", kc.stale_events),
+                KeyValue::new("skipped_steps", st.skipped_steps),
+                KeyValue::new("overrun_events", st.overrun_events),
+                KeyValue::new("max_lag_ms", format!("{:.3}", st.max_lag * 1e3)),
+                KeyValue::new("mean_lag_ms", format!("{:.3}", mean_lag * 1e3)),
+                KeyValue::new("step_errors", ms.step_errors),
+                KeyValue::new("non_finite_states", ms.non_finite_states),
+                KeyValue::new("consecutive_faults", ms.consecutive_faults),
+                KeyValue::new("publish_errors", ms.publish_errors),
+                KeyValue::new("read_errors", ms.read_errors + st.read_errors),
+                KeyValue::new("resets", st.resets),
+                KeyValue::new("published_muscle_state", ms.published[P_STATE]),
+                KeyValue::new("published_tendon_force", ms.published[P_WRENCH]),
+                KeyValue::new("published_fibre_states", ms.published[P_FIBRES]),
+                KeyValue::new("published_control_lattice", ms.published[P_LATTICE]),
+                KeyValue::new("published_markers", ms.published[P_MARKERS]),
+                KeyValue::new("published_joint_torques", ms.published[P_TORQUES]),
+                KeyValue::new("shm_enabled", c.shm.is_some()),
+                KeyValue::new("shm_errors", ms.shm_errors),
+                KeyValue::new("shm_joint_input", inputs.shm_joints.is_some()),
+                KeyValue::new("demo", self.settings.demo),
+                KeyValue::new("use_sim_time", self.settings.use_sim_time),
+            ];
+            for (name, t) in c.msg_torques.name.iter().zip(&c.torques) {
+                values.push(KeyValue::new(&format!("torque_{name}_Nm"), format!("{t:.4}")));
+            }
+            status.push(DiagnosticStatus {
                 level,
-                name: format!("{}: simulation", self.id.fully_qualified()),
+                name: format!("{}: simulation", c.label),
                 message,
                 hardware_id: muscle.info().name,
                 values,
-            }],
+            });
+            c.last_stats = c.stats;
+        }
+        self.last_stats = self.stats;
+        let msg = DiagnosticArray {
+            header: crate::interfaces::std_msgs::Header::new(self.stamp(), ""),
+            status,
         };
-        let ok = outputs.diagnostics.publish(msg).is_ok();
-        self.send(P_DIAG, ok);
+        if inputs.diagnostics.publish(msg).is_err() {
+            if let Some(c) = channels.first_mut() {
+                c.stats.publish_errors += 1;
+            }
+        } else if let Some(c) = channels.first_mut() {
+            c.stats.published[P_DIAG] += 1;
+        }
     }
 
-    fn status_line(&mut self, muscle: &dyn MuscleBackend, input: &ActivationInput, now: f64) {
-        let s = muscle.state();
-        let c = input.counters();
+    fn status_lines(&mut self, channels: &mut [Channel], slots: &[Slot], now: f64) {
         let st = self.stats;
         let steps = st.steps - self.last_status_steps;
-        let rejected = c.non_finite + c.wrong_length + c.unknown_group + c.undecodable;
-        log::info!(
-            "t={:.3}s step={} rate={}Hz exc={:.3} act={:.3} F={:.2}N L={:.4}m Verr={:+.2e} lag(max)={:.2}ms rx={} rej={} clamp={} stale={} skipped={}",
-            now,
-            s.step,
-            steps,
-            crate::interfaces::mean_excitation(s),
-            crate::interfaces::mean_activation(s),
-            crate::interfaces::tendon_force(s),
-            s.muscle_tendon_length,
-            s.volume_error,
-            st.max_lag * 1e3,
-            c.received,
-            rejected,
-            c.out_of_range,
-            if input.is_stale() { "yes" } else { "no" },
-            st.skipped_steps,
-        );
+        for (c, s) in channels.iter_mut().zip(slots) {
+            let state = s.backend.state();
+            let ic = c.input.counters();
+            let rejected = ic.non_finite + ic.wrong_length + ic.unknown_group + ic.undecodable;
+            let torques: String = c
+                .msg_torques
+                .name
+                .iter()
+                .zip(&c.torques)
+                .map(|(n, t)| format!(" tau[{n}]={t:.2}Nm"))
+                .collect();
+            log::info!(
+                "{}t={:.3}s step={} rate={}Hz exc={:.3} act={:.3} F={:.2}N L={:.4}m{} Verr={:+.2e} lag(max)={:.2}ms rx={} rej={} clamp={} stale={} skipped={}",
+                c.name.as_deref().map(|n| format!("[{n}] ")).unwrap_or_default(),
+                now,
+                state.step,
+                steps,
+                crate::interfaces::mean_excitation(state),
+                crate::interfaces::mean_activation(state),
+                crate::interfaces::tendon_force(state),
+                state.muscle_tendon_length,
+                torques,
+                state.volume_error,
+                st.max_lag * 1e3,
+                ic.received,
+                rejected,
+                ic.out_of_range,
+                if c.input.is_stale() { "yes" } else { "no" },
+                st.skipped_steps,
+            );
+            c.last_status_step = state.step;
+        }
         self.last_status_steps = st.steps;
-        self.last_stats = st;
         self.stats.max_lag = 0.0;
         self.stats.sum_lag = 0.0;
         self.stats.n_lag = 0;

@@ -11,6 +11,9 @@
 //! | `markers` | pub | visualization_msgs/msg/MarkerArray | reliable (never blocks) | volatile | keep last 5 |
 //! | `model_info` | pub | myolattice/msg/ModelInfo | reliable | transient local | keep last 1 |
 //! | `/diagnostics` | pub | diagnostic_msgs/msg/DiagnosticArray | reliable (never blocks) | volatile | keep last 10 |
+//! | `joint_states` | sub | sensor_msgs/msg/JointState | best effort (matches reliable publishers) | volatile | keep last 10 |
+//! | `muscle_tendon_length` | sub | std_msgs/msg/Float64MultiArray | reliable | volatile | keep last 10 |
+//! | `joint_torques` | pub | sensor_msgs/msg/JointState | best effort | volatile | keep last 5 (sensor data) |
 //! | `/clock` | sub | rosgraph_msgs/msg/Clock | best effort | volatile | keep last 1 |
 //! | `~/reset` | service | myolattice/srv/Reset | reliable | volatile | keep last 10 |
 //!
@@ -58,6 +61,12 @@ pub const CLOCK: QosProfile = QosProfile::subscription_default()
     .reliability_best_effort()
     .durability(Durability::Volatile)
     .history(History::KeepLast { depth: 1 });
+
+/// Kinematic input: best effort (matches reliable and best-effort publishers), keep last 10.
+pub const KINEMATICS: QosProfile = QosProfile::subscription_default()
+    .reliability_best_effort()
+    .durability(Durability::Volatile)
+    .history(History::KeepLast { depth: 10 });
 
 /// Services: reliable, volatile, keep last 10.
 pub const SERVICE: QosProfile = QosProfile::subscription_default()

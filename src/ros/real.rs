@@ -77,6 +77,15 @@ impl MuscleBackend for RealMuscle {
     fn reset(&mut self) {
         self.muscle.reset()
     }
+    fn joints(&self) -> Option<&crate::mechanics::JointCoupling> {
+        Some(self.muscle.joints())
+    }
+    fn set_muscle_tendon_length(&mut self, length: f64) {
+        self.muscle.set_muscle_tendon_length(length)
+    }
+    fn tension(&self) -> f64 {
+        self.muscle.tension()
+    }
     fn fibre_polyline(&self, fibre: usize, samples: usize, out: &mut Vec<Vector3<f64>>) {
         out.clear();
         if fibre < self.muscle.fibre_count() {

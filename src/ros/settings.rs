@@ -89,6 +89,24 @@ pub fn declarations() -> Vec<ParamDecl> {
             "s, decay time constant when stale",
         ),
         d(
+            "kinematics_timeout",
+            Double(0.5),
+            false,
+            "s without a valid joint state or length before kinematics are stale",
+        ),
+        d(
+            "kinematics_max_extrapolation",
+            Double(0.02),
+            false,
+            "s, longest extrapolation of the kinematics with their velocities",
+        ),
+        d(
+            "max_consecutive_faults",
+            Integer(20),
+            false,
+            "failed steps in a row (each followed by a reset) before the node stops",
+        ),
+        d(
             "warn_interval",
             Double(1.0),
             false,
@@ -184,6 +202,12 @@ pub struct Settings {
     /// s.
     pub stale_decay_time: f64,
     /// s.
+    pub kinematics_timeout: f64,
+    /// s.
+    pub kinematics_max_extrapolation: f64,
+    /// Failed steps in a row before a clean stop.
+    pub max_consecutive_faults: usize,
+    /// s.
     pub warn_interval: f64,
     /// Marker colouring.
     pub marker_color: MarkerColor,
@@ -264,7 +288,8 @@ pub fn check(name: &str, value: &ParamValue) -> Result<ParamValue, String> {
             ParamValue::Double(x),
         ) => positive(*x, false)?,
         (
-            "marker_rate" | "input_timeout" | "stale_decay_time" | "warn_interval",
+            "marker_rate" | "input_timeout" | "stale_decay_time" | "warn_interval"
+            | "kinematics_timeout" | "kinematics_max_extrapolation",
             ParamValue::Double(x),
         ) => positive(*x, true)?,
         ("demo_max", ParamValue::Double(x)) if !(0.0..=1.0).contains(x) => {
@@ -283,7 +308,11 @@ pub fn check(name: &str, value: &ParamValue) -> Result<ParamValue, String> {
             ))
         }
         (
-            "marker_max_fibres" | "marker_samples" | "max_catchup_steps" | "shm.max_subscribers",
+            "marker_max_fibres"
+            | "marker_samples"
+            | "max_catchup_steps"
+            | "shm.max_subscribers"
+            | "max_consecutive_faults",
             ParamValue::Integer(i),
         ) if *i < 1 || *i > 100_000 => {
             return Err(format!("'{name}' must be in [1, 100000], got {i}"))
@@ -336,6 +365,9 @@ impl Settings {
             diagnostics_rate: f("diagnostics_rate")?,
             input_timeout: f("input_timeout")?,
             stale_decay_time: f("stale_decay_time")?,
+            kinematics_timeout: f("kinematics_timeout")?,
+            kinematics_max_extrapolation: f("kinematics_max_extrapolation")?,
+            max_consecutive_faults: i("max_consecutive_faults")?,
             warn_interval: f("warn_interval")?,
             marker_color: if s("marker_color")? == "pennation" {
                 MarkerColor::Pennation

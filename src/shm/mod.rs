@@ -68,6 +68,7 @@
 
 pub mod demo;
 mod frame;
+mod joint_input;
 mod publisher;
 mod subscriber;
 
@@ -77,6 +78,10 @@ pub use frame::{
     check_header, fnv1a64, header_field_offsets, model_hash, model_hash_of, ShmFibre,
     ShmFrameHeader, ShmLayout, ShmPoint, ShmWord, FIBRE_STRIDE, HEADER_TYPE_NAME, LAYOUT_VERSION,
     MAGIC, MAX_JOINT_TORQUES, POINT_STRIDE, WORD_TYPE_NAME,
+};
+pub use joint_input::{
+    ShmJointPublisher, ShmJointState, ShmJointSubscriber, JOINT_MAGIC, JOINT_MAX_PUBLISHERS,
+    JOINT_NAME_BYTES, MAX_SHM_JOINTS,
 };
 pub use publisher::ShmPublisher;
 pub use subscriber::{ShmFrame, ShmSubscriber};

@@ -18,6 +18,10 @@ pub struct NodeArgs {
     /// Mechanics config file (YAML); default: built-in defaults.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Muscles file (YAML) listing several muscles for this node (docs/kinematics.md);
+    /// replaces --model/--config.
+    #[arg(long, value_name = "FILE")]
+    muscles: Option<PathBuf>,
     /// Drive the muscle with the built-in excitation pattern while no command is fresh.
     #[arg(long)]
     demo: bool,
@@ -67,6 +71,7 @@ pub fn run(args: NodeArgs) -> anyhow::Result<()> {
             config: args.config,
             synthetic: args.synthetic,
         },
+        muscles: args.muscles,
         demo: args.demo,
         ros_args,
         duration: args.duration,

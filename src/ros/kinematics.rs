@@ -1,0 +1,423 @@
+//! Kinematic input of one muscle: joint states or a direct muscle–tendon length (pure).
+//!
+//! | input | behaviour |
+//! |---|---|
+//! | JointState lacking one of the muscle's joints | rejected (counted, warned), previous kinematics stay |
+//! | non-finite position or velocity of one of its joints | rejected |
+//! | `position`/`velocity` arrays of another length than `name` (velocity may be empty = 0) | rejected |
+//! | length message not `[L]` or `[L, dL/dt]`, non-finite, or L ≤ 0 | rejected |
+//! | between messages | length and angles extrapolated with the velocities for at most `max_extrapolation` |
+//! | never received | no override: the muscle stays at its rest length (reference angles) |
+//! | no valid message for `timeout` (stale) | the last extrapolated length and angles are held, velocity 0 |
+//!
+//! The newest accepted message of either kind wins. With a direct length the joint angles are
+//! unknown and torques are computed at the reference angles.
+//!
+//! # Examples
+//! ```
+//! use myolattice::mechanics::{JointConfig, JointCoupling};
+//! use myolattice::ros::kinematics::{KinematicConfig, KinematicInput};
+//! let ankle = JointConfig { name: "ankle".into(), moment_arm: vec![0.05], reference_angle: 0.0 };
+//! let mut k = KinematicInput::new(JointCoupling::new(vec![ankle], 0.3), KinematicConfig::default());
+//! assert_eq!(k.tick(0.0), None); // nothing yet: rest length
+//! k.apply_joint_state(0.0, &["ankle".to_string()], &[0.2], &[1.0]).unwrap();
+//! let l = k.tick(0.01).unwrap();
+//! // 0.2 rad plus 10 ms at 1 rad/s, times 5 cm
+//! assert!((l - (0.3 - 0.05 * 0.21)).abs() < 1e-12);
+//! ```
+
+use crate::mechanics::JointCoupling;
+
+/// Tunables of the kinematic input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KinematicConfig {
+    /// Time without a valid message after which kinematics are stale (s); ≤ 0: never.
+    pub timeout: f64,
+    /// Longest extrapolation with the last velocities (s).
+    pub max_extrapolation: f64,
+    /// Minimum time between two warnings of one kind (s).
+    pub warn_interval: f64,
+}
+
+impl Default for KinematicConfig {
+    fn default() -> Self {
+        Self {
+            timeout: 0.5,
+            max_extrapolation: 0.02,
+            warn_interval: 1.0,
+        }
+    }
+}
+
+/// Counters of the kinematic input (monotonic).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct KinematicCounters {
+    /// Messages received (both kinds).
+    pub received: u64,
+    /// Messages accepted.
+    pub accepted: u64,
+    /// Rejected: one of the muscle's joints missing.
+    pub missing_joint: u64,
+    /// Rejected: non-finite or non-positive values.
+    pub invalid_value: u64,
+    /// Rejected: array lengths inconsistent.
+    pub wrong_length: u64,
+    /// Transitions into the stale state.
+    pub stale_events: u64,
+}
+
+/// Why a kinematic message was rejected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum KinematicRejection {
+    /// A configured joint is not in the message.
+    #[error("joint '{0}' missing from the JointState")]
+    MissingJoint(String),
+    /// A value is not finite (or a length not positive).
+    #[error("{what} is {value}")]
+    InvalidValue {
+        /// Which value.
+        what: String,
+        /// The value.
+        value: f64,
+    },
+    /// Array lengths disagree.
+    #[error("{0}")]
+    WrongLength(String),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Source {
+    None,
+    Joints,
+    Length,
+}
+
+/// The kinematic input state of one muscle.
+#[derive(Debug, Clone)]
+pub struct KinematicInput {
+    coupling: JointCoupling,
+    config: KinematicConfig,
+    source: Source,
+    received_at: f64,
+    // last accepted values
+    angles0: Vec<f64>,
+    rates0: Vec<f64>,
+    length0: f64,
+    length_rate0: f64,
+    // current (extrapolated / held) values
+    angles: Vec<f64>,
+    rates: Vec<f64>,
+    length: f64,
+    length_rate: f64,
+    stale: bool,
+    counters: KinematicCounters,
+    last_warn: f64,
+    suppressed: u64,
+}
+
+impl KinematicInput {
+    /// Input for a muscle coupled to its joints by `coupling`.
+    pub fn new(coupling: JointCoupling, config: KinematicConfig) -> Self {
+        let angles: Vec<f64> = coupling.reference_angles().collect();
+        let n = angles.len();
+        let length = coupling.length(&angles);
+        Self {
+            coupling,
+            config,
+            source: Source::None,
+            received_at: f64::NEG_INFINITY,
+            angles0: angles.clone(),
+            rates0: vec![0.0; n],
+            length0: length,
+            length_rate0: 0.0,
+            angles,
+            rates: vec![0.0; n],
+            length,
+            length_rate: 0.0,
+            stale: false,
+            counters: KinematicCounters::default(),
+            last_warn: f64::NEG_INFINITY,
+            suppressed: 0,
+        }
+    }
+
+    /// Replaces the tunables.
+    pub fn set_config(&mut self, config: KinematicConfig) {
+        self.config = config;
+    }
+
+    /// The moment-arm model.
+    pub fn coupling(&self) -> &JointCoupling {
+        &self.coupling
+    }
+
+    /// Counters.
+    pub fn counters(&self) -> &KinematicCounters {
+        &self.counters
+    }
+
+    /// Whether input has gone stale.
+    pub fn is_stale(&self) -> bool {
+        self.stale
+    }
+
+    /// Whether any kinematic message was ever accepted.
+    pub fn has_input(&self) -> bool {
+        self.source != Source::None
+    }
+
+    /// The current joint angles (rad): extrapolated, held, or the reference angles.
+    pub fn angles(&self) -> &[f64] {
+        &self.angles
+    }
+
+    /// The current joint velocities (rad/s); 0 when stale or driven by length.
+    pub fn velocities(&self) -> &[f64] {
+        &self.rates
+    }
+
+    /// The current muscle–tendon length (m) and lengthening velocity (m/s).
+    pub fn length(&self) -> (f64, f64) {
+        (self.length, self.length_rate)
+    }
+
+    fn reject(&mut self, now: f64, e: KinematicRejection) -> Result<(), KinematicRejection> {
+        match &e {
+            KinematicRejection::MissingJoint(_) => self.counters.missing_joint += 1,
+            KinematicRejection::InvalidValue { .. } => self.counters.invalid_value += 1,
+            KinematicRejection::WrongLength(_) => self.counters.wrong_length += 1,
+        }
+        if now - self.last_warn >= self.config.warn_interval {
+            let extra = std::mem::take(&mut self.suppressed);
+            log::warn!("kinematic input rejected: {e} ({extra} more rejections suppressed)");
+            self.last_warn = now;
+        } else {
+            self.suppressed += 1;
+        }
+        Err(e)
+    }
+
+    /// Accepts a sensor_msgs/JointState (`names`, `position`, `velocity`; velocity may be empty).
+    ///
+    /// # Failures
+    /// [`KinematicRejection`]; the previous kinematics stay.
+    pub fn apply_joint_state(
+        &mut self,
+        now: f64,
+        names: &[String],
+        position: &[f64],
+        velocity: &[f64],
+    ) -> Result<(), KinematicRejection> {
+        self.apply_joints(now, names.len(), position.len(), velocity.len(), |name| {
+            names
+                .iter()
+                .position(|n| n == name)
+                .map(|i| (position[i], velocity.get(i).copied().unwrap_or(0.0)))
+        })
+    }
+
+    /// Accepts joint angles and velocities found by name through `lookup` (shared memory).
+    ///
+    /// # Failures
+    /// [`KinematicRejection`]; the previous kinematics stay.
+    pub fn apply_lookup(
+        &mut self,
+        now: f64,
+        lookup: impl Fn(&str) -> Option<(f64, f64)>,
+    ) -> Result<(), KinematicRejection> {
+        self.apply_joints(now, 0, 0, 0, lookup)
+    }
+
+    fn apply_joints(
+        &mut self,
+        now: f64,
+        n_names: usize,
+        n_pos: usize,
+        n_vel: usize,
+        lookup: impl Fn(&str) -> Option<(f64, f64)>,
+    ) -> Result<(), KinematicRejection> {
+        self.counters.received += 1;
+        if n_pos != n_names || (n_vel != 0 && n_vel != n_names) {
+            return self.reject(
+                now,
+                KinematicRejection::WrongLength(format!(
+                    "JointState with {n_names} names, {n_pos} positions, {n_vel} velocities"
+                )),
+            );
+        }
+        for j in 0..self.coupling.len() {
+            let name = &self.coupling.joints()[j].name;
+            let Some((p, v)) = lookup(name) else {
+                let name = name.clone();
+                return self.reject(now, KinematicRejection::MissingJoint(name));
+            };
+            for (what, x) in [("position", p), ("velocity", v)] {
+                if !x.is_finite() {
+                    let what = format!("{what} of joint '{name}'");
+                    return self.reject(now, KinematicRejection::InvalidValue { what, value: x });
+                }
+            }
+        }
+        // all valid: commit
+        for j in 0..self.coupling.len() {
+            if let Some((p, v)) = lookup(&self.coupling.joints()[j].name) {
+                self.angles0[j] = p;
+                self.rates0[j] = v;
+            }
+        }
+        self.length0 = self.coupling.length(&self.angles0);
+        self.length_rate0 = self
+            .coupling
+            .lengthening_velocity(&self.angles0, &self.rates0);
+        self.accept(now, Source::Joints);
+        Ok(())
+    }
+
+    /// Accepts a direct muscle–tendon length `[L]` or `[L, dL/dt]` (m, m/s).
+    ///
+    /// # Failures
+    /// [`KinematicRejection`]; the previous kinematics stay.
+    pub fn apply_length(&mut self, now: f64, data: &[f64]) -> Result<(), KinematicRejection> {
+        self.counters.received += 1;
+        if data.is_empty() || data.len() > 2 {
+            return self.reject(
+                now,
+                KinematicRejection::WrongLength(format!(
+                    "muscle_tendon_length with {} values (send [L] or [L, dL/dt])",
+                    data.len()
+                )),
+            );
+        }
+        let (l, v) = (data[0], data.get(1).copied().unwrap_or(0.0));
+        if !(l.is_finite() && l > 0.0) {
+            let what = "muscle–tendon length".into();
+            return self.reject(now, KinematicRejection::InvalidValue { what, value: l });
+        }
+        if !v.is_finite() {
+            let what = "lengthening velocity".into();
+            return self.reject(now, KinematicRejection::InvalidValue { what, value: v });
+        }
+        self.length0 = l;
+        self.length_rate0 = v;
+        self.angles0.clear();
+        self.angles0.extend(self.coupling.reference_angles());
+        self.rates0.iter_mut().for_each(|r| *r = 0.0);
+        self.accept(now, Source::Length);
+        Ok(())
+    }
+
+    fn accept(&mut self, now: f64, source: Source) {
+        self.counters.accepted += 1;
+        self.source = source;
+        self.received_at = now;
+        if self.stale {
+            log::info!("kinematic input fresh again");
+        }
+        self.stale = false;
+    }
+
+    /// Advances to `now` (s) and returns the muscle–tendon length to prescribe, or `None`
+    /// when no kinematics were ever received (the muscle keeps its own rest length).
+    pub fn tick(&mut self, now: f64) -> Option<f64> {
+        if self.source == Source::None {
+            return None;
+        }
+        let age = (now - self.received_at).max(0.0);
+        let timed_out = self.config.timeout > 0.0 && age > self.config.timeout;
+        if timed_out && !self.stale {
+            self.stale = true;
+            self.counters.stale_events += 1;
+            log::warn!(
+                "kinematic input stale ({age:.3} s without a valid message): holding the muscle–tendon length {:.4} m",
+                self.length
+            );
+        }
+        let t = age.min(self.config.max_extrapolation.max(0.0));
+        for ((a, r), (a0, r0)) in self
+            .angles
+            .iter_mut()
+            .zip(&mut self.rates)
+            .zip(self.angles0.iter().zip(&self.rates0))
+        {
+            *a = a0 + r0 * t;
+            *r = if self.stale { 0.0 } else { *r0 };
+        }
+        self.length = match self.source {
+            Source::Joints => self.coupling.length(&self.angles),
+            _ => self.length0 + self.length_rate0 * t,
+        };
+        self.length_rate = if self.stale { 0.0 } else { self.length_rate0 };
+        Some(self.length)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mechanics::JointConfig;
+
+    fn input() -> KinematicInput {
+        let j = |n: &str, r: f64| JointConfig {
+            name: n.into(),
+            moment_arm: vec![r],
+            reference_angle: 0.0,
+        };
+        KinematicInput::new(
+            JointCoupling::new(vec![j("ankle", 0.05), j("knee", -0.02)], 0.3),
+            KinematicConfig::default(),
+        )
+    }
+
+    fn names(n: &[&str]) -> Vec<String> {
+        n.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn rejects_and_keeps_previous() {
+        let mut k = input();
+        k.apply_joint_state(0.0, &names(&["knee", "hip", "ankle"]), &[0.1, 9.0, 0.2], &[])
+            .unwrap();
+        let l = k.tick(0.0).unwrap();
+        assert!((l - (0.3 - 0.05 * 0.2 + 0.02 * 0.1)).abs() < 1e-15);
+        assert!(k
+            .apply_joint_state(0.1, &names(&["ankle"]), &[0.3], &[])
+            .is_err());
+        assert!(k
+            .apply_joint_state(0.1, &names(&["ankle", "knee"]), &[f64::NAN, 0.0], &[])
+            .is_err());
+        assert!(k
+            .apply_joint_state(0.1, &names(&["ankle", "knee"]), &[0.0], &[])
+            .is_err());
+        assert!(k.apply_length(0.1, &[-1.0]).is_err());
+        assert_eq!(k.tick(0.1).unwrap(), l);
+        assert_eq!(k.angles(), &[0.2, 0.1]);
+        let c = k.counters();
+        assert_eq!(
+            (c.missing_joint, c.invalid_value, c.wrong_length, c.accepted),
+            (1, 2, 1, 1)
+        );
+    }
+
+    #[test]
+    fn extrapolates_then_holds_when_stale() {
+        let mut k = input();
+        k.apply_joint_state(1.0, &names(&["ankle", "knee"]), &[0.0, 0.0], &[1.0, 0.0])
+            .unwrap();
+        let l5 = k.tick(1.005).unwrap();
+        assert!((l5 - (0.3 - 0.05 * 0.005)).abs() < 1e-15);
+        // capped at 20 ms
+        let l100 = k.tick(1.1).unwrap();
+        assert!((l100 - (0.3 - 0.05 * 0.02)).abs() < 1e-15);
+        assert!(!k.is_stale());
+        assert!(k.tick(1.6).is_some());
+        assert!(k.is_stale());
+        assert_eq!(k.velocities(), &[0.0, 0.0]);
+        assert_eq!(k.length().1, 0.0);
+        assert_eq!(k.counters().stale_events, 1);
+        // fresh again
+        k.apply_length(2.0, &[0.31, 0.0]).unwrap();
+        assert_eq!(k.tick(2.0), Some(0.31));
+        assert!(!k.is_stale());
+        assert_eq!(k.angles(), &[0.0, 0.0]);
+    }
+}

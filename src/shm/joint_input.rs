@@ -1,0 +1,319 @@
+//! Kinematic input over shared memory: joint angles and velocities into the node.
+//!
+//! One iceoryx2 publish–subscribe service per node, `<namespace>/<node>/shm_joint_state`,
+//! carrying fixed-size [`ShmJointState`] samples (version 1, 800 bytes, no padding). Either
+//! side may start first; the node (subscriber) takes the newest sample each step. A
+//! controller that restarts simply publishes again: the service allows
+//! [`JOINT_MAX_PUBLISHERS`] publishers so a restarted one is accepted while the dead one's
+//! resources are cleaned up.
+//!
+//! # Examples
+//! ```
+//! use myolattice::shm::{ShmConfig, ShmJointPublisher, ShmJointState, ShmJointSubscriber};
+//! let root = tempfile::tempdir().unwrap();
+//! let mut cfg = ShmConfig::new("/doc/joint_example/shm_joint_state");
+//! cfg.prefix = Some(format!("docjoint{}_", std::process::id()));
+//! cfg.root_path = Some(root.path().to_path_buf());
+//! let mut sub = ShmJointSubscriber::new(&cfg).unwrap();
+//! let mut publ = ShmJointPublisher::new(&cfg).unwrap();
+//! let mut js = ShmJointState::new();
+//! js.push("ankle", 0.1, -0.5).unwrap();
+//! publ.publish(&js).unwrap();
+//! let got = sub.latest().unwrap().unwrap();
+//! assert_eq!(got.joint(0), Some(("ankle", 0.1, -0.5)));
+//! ```
+
+use super::{ShmConfig, ShmError};
+use iceoryx2::prelude::*;
+
+/// Most joints one [`ShmJointState`] carries.
+pub const MAX_SHM_JOINTS: usize = 16;
+/// Bytes per joint name (UTF-8, NUL padded; at most 31 bytes used).
+pub const JOINT_NAME_BYTES: usize = 32;
+/// `magic` of every [`ShmJointState`]: the bytes `JOINT_V1` read as a little-endian `u64`.
+pub const JOINT_MAGIC: u64 = u64::from_le_bytes(*b"JOINT_V1");
+/// Publishers the joint-state service admits.
+pub const JOINT_MAX_PUBLISHERS: usize = 4;
+
+/// Joint angles and velocities (layout version 1, 800 bytes, little endian).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("myolattice::ShmJointState_v1")]
+#[repr(C)]
+pub struct ShmJointState {
+    /// [`JOINT_MAGIC`].
+    pub magic: u64,
+    /// Publisher's sequence number.
+    pub sequence: u64,
+    /// Stamp of the kinematics, ns since the Unix epoch (or sim time); 0 = unknown.
+    pub stamp_ns: i64,
+    /// Number of valid joints.
+    pub count: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+    /// Joint names, UTF-8, NUL padded.
+    pub names: [[u8; JOINT_NAME_BYTES]; MAX_SHM_JOINTS],
+    /// Angles (rad).
+    pub position: [f64; MAX_SHM_JOINTS],
+    /// Angular velocities (rad/s).
+    pub velocity: [f64; MAX_SHM_JOINTS],
+}
+
+impl Default for ShmJointState {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl ShmJointState {
+    /// An empty sample.
+    pub fn new() -> Self {
+        Self {
+            magic: JOINT_MAGIC,
+            sequence: 0,
+            stamp_ns: 0,
+            count: 0,
+            reserved: 0,
+            names: [[0; JOINT_NAME_BYTES]; MAX_SHM_JOINTS],
+            position: [0.0; MAX_SHM_JOINTS],
+            velocity: [0.0; MAX_SHM_JOINTS],
+        }
+    }
+
+    /// Appends a joint.
+    ///
+    /// # Failures
+    /// A message when the sample is full or the name is empty, longer than 31 bytes or has a NUL.
+    pub fn push(&mut self, name: &str, position: f64, velocity: f64) -> Result<(), String> {
+        let n = self.count as usize;
+        if n >= MAX_SHM_JOINTS {
+            return Err(format!("at most {MAX_SHM_JOINTS} joints"));
+        }
+        if name.is_empty() || name.len() >= JOINT_NAME_BYTES || name.contains('\0') {
+            return Err(format!(
+                "joint name {name:?} must be 1 to {} bytes without NUL",
+                JOINT_NAME_BYTES - 1
+            ));
+        }
+        self.names[n] = [0; JOINT_NAME_BYTES];
+        self.names[n][..name.len()].copy_from_slice(name.as_bytes());
+        self.position[n] = position;
+        self.velocity[n] = velocity;
+        self.count += 1;
+        Ok(())
+    }
+
+    /// Sets joint `i`'s position and velocity (keeps its name).
+    pub fn set(&mut self, i: usize, position: f64, velocity: f64) {
+        self.position[i] = position;
+        self.velocity[i] = velocity;
+    }
+
+    /// Joint `i`: (name, angle, velocity), if valid.
+    pub fn joint(&self, i: usize) -> Option<(&str, f64, f64)> {
+        if i >= (self.count as usize).min(MAX_SHM_JOINTS) {
+            return None;
+        }
+        let raw = &self.names[i];
+        let len = raw.iter().position(|&b| b == 0).unwrap_or(JOINT_NAME_BYTES);
+        let name = std::str::from_utf8(&raw[..len]).ok()?;
+        Some((name, self.position[i], self.velocity[i]))
+    }
+
+    /// Position and velocity of the joint called `name`.
+    pub fn find(&self, name: &str) -> Option<(f64, f64)> {
+        (0..self.count as usize).find_map(|i| match self.joint(i) {
+            Some((n, p, v)) if n == name => Some((p, v)),
+            _ => None,
+        })
+    }
+
+    /// Checks magic and count.
+    ///
+    /// # Failures
+    /// What is wrong.
+    pub fn check(&self) -> Result<(), String> {
+        if self.magic != JOINT_MAGIC {
+            return Err(format!("magic {:#018x}, expected {JOINT_MAGIC:#018x}", self.magic));
+        }
+        if self.count as usize > MAX_SHM_JOINTS {
+            return Err(format!("count {} > {MAX_SHM_JOINTS}", self.count));
+        }
+        Ok(())
+    }
+}
+
+type Svc = iceoryx2::service::ipc_threadsafe::Service;
+
+fn open_service(
+    node: &Node<Svc>,
+    config: &ShmConfig,
+) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, ShmJointState, ()>, ShmError>
+{
+    let name = config.iceoryx_service_name()?;
+    node.service_builder(&name)
+        .publish_subscribe::<ShmJointState>()
+        .enable_safe_overflow(true)
+        .max_publishers(JOINT_MAX_PUBLISHERS)
+        .max_subscribers(config.max_subscribers)
+        .max_nodes(config.max_nodes() + JOINT_MAX_PUBLISHERS)
+        .subscriber_max_buffer_size(1)
+        .history_size(1)
+        .open_or_create()
+        .map_err(|e| ShmError::Iceoryx {
+            service: config.service_name.clone(),
+            operation: "open or create joint-state service",
+            reason: format!("{e:?}"),
+        })
+}
+
+/// Writes [`ShmJointState`] samples (a controller or a joint simulator).
+pub struct ShmJointPublisher {
+    publisher: iceoryx2::port::publisher::Publisher<Svc, ShmJointState, ()>,
+    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, ShmJointState, ()>,
+    _node: Node<Svc>,
+    sequence: u64,
+}
+
+impl ShmJointPublisher {
+    /// Opens (or creates) the service named in `config` and a publisher on it.
+    ///
+    /// # Failures
+    /// [`ShmError`] naming the service and the iceoryx2 operation.
+    pub fn new(config: &ShmConfig) -> Result<Self, ShmError> {
+        config.validate()?;
+        let node = config.node("myolattice_joints", false)?;
+        let service = open_service(&node, config)?;
+        let publisher = service
+            .publisher_builder()
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| ShmError::Iceoryx {
+                service: config.service_name.clone(),
+                operation: "create joint-state publisher",
+                reason: format!("{e:?}"),
+            })?;
+        Ok(Self {
+            publisher,
+            _service: service,
+            _node: node,
+            sequence: 0,
+        })
+    }
+
+    /// Publishes a copy of `state` (its `sequence` is set by the publisher). Returns the sequence.
+    ///
+    /// # Failures
+    /// [`ShmError`] when iceoryx2 cannot loan or send a sample.
+    pub fn publish(&mut self, state: &ShmJointState) -> Result<u64, ShmError> {
+        let mut s = *state;
+        s.magic = JOINT_MAGIC;
+        s.sequence = self.sequence;
+        self.publisher
+            .send_copy(s)
+            .map_err(|e| ShmError::Iceoryx {
+                service: String::new(),
+                operation: "send joint state",
+                reason: format!("{e:?}"),
+            })?;
+        self.sequence += 1;
+        Ok(s.sequence)
+    }
+}
+
+/// Reads [`ShmJointState`] samples (the node).
+pub struct ShmJointSubscriber {
+    subscriber: iceoryx2::port::subscriber::Subscriber<Svc, ShmJointState, ()>,
+    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, ShmJointState, ()>,
+    _node: Node<Svc>,
+    service_name: String,
+}
+
+impl ShmJointSubscriber {
+    /// Opens (or creates) the service named in `config` and a subscriber on it.
+    ///
+    /// # Failures
+    /// [`ShmError`] naming the service and the iceoryx2 operation.
+    pub fn new(config: &ShmConfig) -> Result<Self, ShmError> {
+        config.validate()?;
+        let node = config.node("myolattice_joint_input", false)?;
+        let service = open_service(&node, config)?;
+        let subscriber = service
+            .subscriber_builder()
+            .buffer_size(1)
+            .create()
+            .map_err(|e| ShmError::Iceoryx {
+                service: config.service_name.clone(),
+                operation: "create joint-state subscriber",
+                reason: format!("{e:?}"),
+            })?;
+        Ok(Self {
+            subscriber,
+            _service: service,
+            _node: node,
+            service_name: config.service_name.clone(),
+        })
+    }
+
+    /// The service name.
+    pub fn service_name(&self) -> &str {
+        &self.service_name
+    }
+
+    /// The newest sample since the last call (older ones are dropped), if any.
+    ///
+    /// # Failures
+    /// [`ShmError`] when iceoryx2 fails, or the sample's magic or count is wrong.
+    pub fn latest(&mut self) -> Result<Option<ShmJointState>, ShmError> {
+        let mut newest = None;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => newest = Some(*sample.payload()),
+                Ok(None) => break,
+                Err(e) => {
+                    return Err(ShmError::Iceoryx {
+                        service: self.service_name.clone(),
+                        operation: "receive joint state",
+                        reason: format!("{e:?}"),
+                    })
+                }
+            }
+        }
+        if let Some(s) = &newest {
+            s.check().map_err(|reason| ShmError::Iceoryx {
+                service: self.service_name.clone(),
+                operation: "check joint state",
+                reason,
+            })?;
+        }
+        Ok(newest)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layout_is_fixed() {
+        assert_eq!(std::mem::size_of::<ShmJointState>(), 800);
+        let s = ShmJointState::new();
+        let base = &s as *const _ as usize;
+        assert_eq!(&s.count as *const _ as usize - base, 24);
+        assert_eq!(&s.names as *const _ as usize - base, 32);
+        assert_eq!(&s.position as *const _ as usize - base, 544);
+        assert_eq!(&s.velocity as *const _ as usize - base, 672);
+    }
+
+    #[test]
+    fn names_round_trip_and_are_checked() {
+        let mut s = ShmJointState::new();
+        s.push("knee", 1.0, 2.0).unwrap();
+        s.push("ankle_angle_r", -0.2, 0.0).unwrap();
+        assert_eq!(s.find("ankle_angle_r"), Some((-0.2, 0.0)));
+        assert_eq!(s.find("hip"), None);
+        assert!(s.push("", 0.0, 0.0).is_err());
+        assert!(s.push(&"x".repeat(32), 0.0, 0.0).is_err());
+        s.magic = 1;
+        assert!(s.check().is_err());
+    }
+}
