@@ -5,7 +5,9 @@
 //! * [`BagWriter`]: generic writer (folder + `metadata.yaml` version 9 +
 //!   `.mcap` with profile `ros2`, `ros2msg` schemas with dependencies, `cdr`
 //!   payloads with the encapsulation header, QoS metadata, summary and
-//!   statistics). Finished on drop, so an interrupted run leaves a valid bag.
+//!   statistics). Finished on drop, so an interrupted run leaves a valid bag;
+//!   a failed write (disk full, I/O error) closes it at the last complete
+//!   chunk ([`BagError::WriteFailed`]).
 //! * [`BagReader`]: reads bags written by rosbag2, rosbags or this crate.
 //! * [`SimulationRecorder`]: one call per simulation step.
 //! * [`ActivationTrack`]: excitation commands from a bag topic
@@ -27,7 +29,7 @@ pub use qos::Qos;
 pub use reader::{decode_cdr, BagReader, RawMessage, TopicInfo};
 pub use recorder::{topics, RecorderConfig, SimulationRecorder};
 pub use replay::{emg_from_bag, ActivationTrack};
-pub use writer::{BagSummary, BagWriter, TopicId};
+pub use writer::{BagSink, BagSummary, BagWriter, TopicId, CHUNK_SIZE, RESERVE_FILE};
 
 /// Errors of bag reading and writing; each names the file, topic or message.
 #[derive(Debug, thiserror::Error)]
@@ -50,8 +52,31 @@ pub enum BagError {
         /// The error.
         message: String,
     },
-    /// An earlier write failed; the bag accepts no more messages (it is still
-    /// closed on finish or drop).
+    /// Writing the bag failed (no space left on device, I/O error, …). The
+    /// MCAP file was cut back to the end of its last complete chunk and closed
+    /// there (summary, footer, and `metadata.yaml` with the counts kept), so
+    /// the bag stays valid and readable with `kept` messages, unless
+    /// `close_error` says that failed too. The writer accepts no more messages.
+    #[error("{}", write_failed_text(.dir, .file, .error, .kept, .lost, .kept_until_ns, .close_error))]
+    WriteFailed {
+        /// The bag folder.
+        dir: PathBuf,
+        /// The file whose write failed (the MCAP file, or the reserve file
+        /// that keeps space for closing the bag).
+        file: PathBuf,
+        /// The OS error.
+        error: std::io::Error,
+        /// Messages kept in the bag.
+        kept: u64,
+        /// Messages accepted after the last complete chunk, not in the bag.
+        lost: u64,
+        /// Latest log time kept (ns; 0 without messages).
+        kept_until_ns: u64,
+        /// Why the bag could not be closed after the failure, if it could not.
+        close_error: Option<String>,
+    },
+    /// An earlier write failed; the bag accepts no more messages (it was
+    /// closed when that write failed, see [`BagError::WriteFailed`]).
     #[error("{path}: bag stopped after an earlier error: {message}")]
     Failed {
         /// The MCAP file.
@@ -135,6 +160,32 @@ pub enum BagError {
         /// What is wrong.
         message: String,
     },
+}
+
+fn write_failed_text(
+    dir: &Path,
+    file: &Path,
+    error: &std::io::Error,
+    kept: &u64,
+    lost: &u64,
+    kept_until_ns: &u64,
+    close_error: &Option<String>,
+) -> String {
+    let head = format!(
+        "bag {}: writing {} failed: {error}",
+        dir.display(),
+        file.display()
+    );
+    match close_error {
+        None if *kept == 0 => format!(
+            "{head}; the bag was closed empty (valid, no messages); {lost} messages were not saved"
+        ),
+        None => format!(
+            "{head}; the bag was closed with the {kept} messages written before (log times up to {:.6} s); {lost} later messages were not saved",
+            *kept_until_ns as f64 * 1e-9
+        ),
+        Some(e) => format!("{head}; closing the bag after it failed too: {e}"),
+    }
 }
 
 impl BagError {

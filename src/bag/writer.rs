@@ -1,17 +1,96 @@
 //! rosbag2 bag writer: a folder with `metadata.yaml` (version 9, storage
 //! `mcap`) and one MCAP file (profile `ros2`, `ros2msg` schemas, `cdr`
 //! channels with `offered_qos_profiles`, summary and statistics).
+//!
+//! Write failures (disk full, I/O errors): messages are gathered in memory
+//! chunks of about [`CHUNK_SIZE`] bytes, and each chunk is written to the file
+//! (with its message indexes) as soon as it is full, so the file always holds
+//! complete chunks followed by at most one partial write. When a write fails,
+//! the file is cut back to the end of the last complete chunk and closed there
+//! (a `rosbag2` metadata record, data end, a summary with schemas, channels,
+//! statistics and chunk indexes, footer), and `metadata.yaml` is written with
+//! the message counts kept. A reserve file ([`RESERVE_FILE`], removed when the
+//! bag is closed) keeps the space this needs on a full disk.
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{self, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 use serde::Serialize;
 
 use super::qos::Qos;
 use super::BagError;
 use crate::interfaces::{cdr_payload_header, MsgDef, RosMessage};
+
+/// Size (bytes of records) at which a chunk is written to the file: a crash or
+/// a write failure loses at most the chunk being filled.
+pub const CHUNK_SIZE: u64 = 256 * 1024;
+
+/// Name of the file in the bag folder that keeps disk space for closing the
+/// bag after a write failure (at least 64 KiB, growing with the chunk count);
+/// removed when the bag is closed. It is left behind only if the process is
+/// killed, and may then be deleted.
+pub const RESERVE_FILE: &str = ".myolattice-reserve";
+
+const RESERVE_STEP: u64 = 64 * 1024;
+
+/// Where a [`BagWriter`] writes its MCAP file: a [`File`] (what
+/// [`BagWriter::create`] opens), or any other sink given to
+/// [`BagWriter::create_with_sink`] (tests use sinks that fail on purpose).
+///
+/// The sink starts empty at position 0. `Read` and `set_len` are used only
+/// after a failed write, to cut the file back to its last complete chunk and
+/// index the chunks kept.
+pub trait BagSink: Read + Write + Seek {
+    /// Truncate (or extend) to `len` bytes, like [`File::set_len`].
+    fn set_len(&mut self, len: u64) -> io::Result<()>;
+    /// Flush to stable storage, like [`File::sync_all`].
+    fn sync_all(&mut self) -> io::Result<()>;
+}
+
+impl BagSink for File {
+    fn set_len(&mut self, len: u64) -> io::Result<()> {
+        File::set_len(self, len)
+    }
+
+    fn sync_all(&mut self) -> io::Result<()> {
+        File::sync_all(self)
+    }
+}
+
+/// The sink with the stream position the MCAP writer asks for, shared with
+/// the [`BagWriter`] (which records it after each chunk written).
+struct Tracked<S> {
+    inner: S,
+    pos: Arc<AtomicU64>,
+}
+
+impl<S: Write> Write for Tracked<S> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.pos.fetch_add(n as u64, Ordering::Relaxed);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl<S: Seek> Seek for Tracked<S> {
+    fn seek(&mut self, pos: SeekFrom) -> io::Result<u64> {
+        let p = self.inner.seek(pos)?;
+        self.pos.store(p, Ordering::Relaxed);
+        Ok(p)
+    }
+
+    fn stream_position(&mut self) -> io::Result<u64> {
+        Ok(self.pos.load(Ordering::Relaxed))
+    }
+}
 
 /// Handle of a topic added with [`BagWriter::add_topic`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -24,7 +103,42 @@ struct TopicEntry {
     qos_yaml: String,
     type_hash: String,
     channel_id: u16,
+    schema_id: u16,
+    channel_metadata: BTreeMap<String, String>,
     count: u64,
+}
+
+#[derive(Debug, Clone)]
+struct SchemaEntry {
+    id: u16,
+    name: String,
+    data: Vec<u8>,
+}
+
+/// What is in the file for sure: the state after the last chunk written.
+#[derive(Debug, Clone, Default)]
+struct Committed {
+    /// End of the last complete record (bytes).
+    pos: u64,
+    count: u64,
+    topic_counts: Vec<u64>,
+    start_ns: u64,
+    end_ns: u64,
+    chunks: u32,
+}
+
+/// A chunk found in the file after a failure (for the summary's chunk index).
+#[derive(Debug, Clone, Default)]
+struct ChunkFound {
+    start_time: u64,
+    end_time: u64,
+    offset: u64,
+    length: u64,
+    index_offsets: BTreeMap<u16, u64>,
+    index_length: u64,
+    compression: String,
+    compressed_size: u64,
+    uncompressed_size: u64,
 }
 
 /// What a finished bag holds.
@@ -52,6 +166,13 @@ pub struct BagSummary {
 /// ends the simulation loop still leaves a closed, valid bag with what was
 /// written so far.
 ///
+/// When writing the file fails (no space left on device, I/O error), the call
+/// that hit it returns [`BagError::WriteFailed`], naming the bag, the file and
+/// the OS error: by then the bag has been closed with the complete chunks
+/// written before (at most [`CHUNK_SIZE`] bytes of messages are lost) and
+/// `metadata.yaml` counts what was kept. Later calls return
+/// [`BagError::Failed`].
+///
 /// # Examples
 /// ```
 /// use myolattice::bag::{BagWriter, Qos};
@@ -66,21 +187,32 @@ pub struct BagSummary {
 /// assert_eq!(summary.message_count, 1);
 /// assert!(path.join("metadata.yaml").exists());
 /// ```
-pub struct BagWriter {
+pub struct BagWriter<S: BagSink = File> {
     dir: PathBuf,
     mcap_path: PathBuf,
-    writer: Option<mcap::Writer<BufWriter<File>>>,
+    reserve_path: PathBuf,
+    writer: Option<mcap::Writer<Tracked<S>>>,
+    pos: Arc<AtomicU64>,
+    reserve: Option<File>,
+    reserve_len: u64,
     topics: Vec<TopicEntry>,
     schemas: BTreeMap<String, u16>,
+    schema_entries: Vec<SchemaEntry>,
     buf: Vec<u8>,
     sequence: u32,
     start_ns: u64,
     end_ns: u64,
     count: u64,
+    /// Bytes of records in the chunk being filled.
+    chunk_bytes: u64,
+    /// Records were added to the chunk being filled.
+    dirty: bool,
+    chunks: u32,
+    committed: Committed,
     failed: Option<String>,
 }
 
-impl std::fmt::Debug for BagWriter {
+impl<S: BagSink> std::fmt::Debug for BagWriter<S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("BagWriter")
             .field("dir", &self.dir)
@@ -103,12 +235,52 @@ fn mcap_err(path: &Path, e: mcap::McapError) -> BagError {
     }
 }
 
-impl BagWriter {
+/// The OS error of an MCAP error (other MCAP errors wrapped).
+fn io_of(e: mcap::McapError) -> io::Error {
+    match e {
+        mcap::McapError::Io(e) => e,
+        other => io::Error::other(other.to_string()),
+    }
+}
+
+fn write_zeros(f: &mut File, mut n: u64) -> io::Result<()> {
+    let zeros = [0u8; 8192];
+    while n > 0 {
+        let k = n.min(zeros.len() as u64) as usize;
+        f.write_all(&zeros[..k])?;
+        n -= k as u64;
+    }
+    f.flush()
+}
+
+impl BagWriter<File> {
     /// Create the bag folder `dir` (it must not exist, or be empty) and its
-    /// MCAP file `<dir name>_0.mcap`.
+    /// MCAP file `<dir name>_0.mcap`. An unwritable place (read-only file
+    /// system, a file in the way, no space) is an error naming the path and
+    /// the reason, and leaves nothing behind.
     pub fn create(dir: impl AsRef<Path>) -> Result<Self, BagError> {
+        Self::create_with_sink(dir, |p| {
+            File::options()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(true)
+                .open(p)
+        })
+    }
+}
+
+impl<S: BagSink> BagWriter<S> {
+    /// [`BagWriter::create`] with the MCAP file written to the sink `open`
+    /// returns for its path (the folder, the reserve file and `metadata.yaml`
+    /// are still files in `dir`).
+    pub fn create_with_sink(
+        dir: impl AsRef<Path>,
+        open: impl FnOnce(&Path) -> io::Result<S>,
+    ) -> Result<Self, BagError> {
         let dir = dir.as_ref().to_path_buf();
-        if dir.exists() {
+        let existed = dir.exists();
+        if existed {
             let non_empty = std::fs::read_dir(&dir)
                 .map_err(|e| BagError::io(&dir, e))?
                 .next()
@@ -125,30 +297,71 @@ impl BagWriter {
             .unwrap_or("bag")
             .to_string();
         let mcap_path = dir.join(format!("{stem}_0.mcap"));
-        let file = File::create(&mcap_path).map_err(|e| BagError::io(&mcap_path, e))?;
+        let reserve_path = dir.join(RESERVE_FILE);
+        let r = Self::open_files(&dir, &mcap_path, &reserve_path, open);
+        if r.is_err() {
+            // The folder was empty or new: what is in it now is ours.
+            let _ = std::fs::remove_file(&mcap_path);
+            let _ = std::fs::remove_file(&reserve_path);
+            if !existed {
+                let _ = std::fs::remove_dir(&dir);
+            }
+        }
+        r
+    }
+
+    fn open_files(
+        dir: &Path,
+        mcap_path: &Path,
+        reserve_path: &Path,
+        open: impl FnOnce(&Path) -> io::Result<S>,
+    ) -> Result<Self, BagError> {
+        let mut reserve = File::create(reserve_path).map_err(|e| BagError::io(reserve_path, e))?;
+        write_zeros(&mut reserve, RESERVE_STEP).map_err(|e| BagError::io(reserve_path, e))?;
+        let sink = open(mcap_path).map_err(|e| BagError::io(mcap_path, e))?;
+        let pos = Arc::new(AtomicU64::new(0));
+        // Chunks are buffered in memory (`disable_seeking`) and closed by
+        // `commit` at CHUNK_SIZE, so each reaches the file in one piece.
         let options = mcap::WriteOptions::new()
             .profile("ros2")
             .library(format!("myolattice-{}", env!("CARGO_PKG_VERSION")))
             .compression(None)
-            .chunk_size(Some(256 * 1024))
+            .chunk_size(None)
+            .disable_seeking(true)
             .emit_statistics(true)
             .emit_summary_offsets(true)
             .emit_message_indexes(true)
             .emit_chunk_indexes(true);
         let writer = options
-            .create(BufWriter::with_capacity(1 << 16, file))
-            .map_err(|e| mcap_err(&mcap_path, e))?;
+            .create(Tracked {
+                inner: sink,
+                pos: Arc::clone(&pos),
+            })
+            .map_err(|e| mcap_err(mcap_path, e))?;
+        let committed = Committed {
+            pos: pos.load(Ordering::Relaxed),
+            ..Default::default()
+        };
         Ok(Self {
-            dir,
-            mcap_path,
+            dir: dir.to_path_buf(),
+            mcap_path: mcap_path.to_path_buf(),
+            reserve_path: reserve_path.to_path_buf(),
             writer: Some(writer),
+            pos,
+            reserve: Some(reserve),
+            reserve_len: RESERVE_STEP,
             topics: Vec::new(),
             schemas: BTreeMap::new(),
+            schema_entries: Vec::new(),
             buf: Vec::with_capacity(4096),
             sequence: 0,
             start_ns: u64::MAX,
             end_ns: 0,
             count: 0,
+            chunk_bytes: 0,
+            dirty: false,
+            chunks: 0,
+            committed,
             failed: None,
         })
     }
@@ -158,12 +371,22 @@ impl BagWriter {
         &self.dir
     }
 
-    /// Messages written so far.
+    /// The MCAP file.
+    pub fn mcap_path(&self) -> &Path {
+        &self.mcap_path
+    }
+
+    /// Messages written so far (after a write failure: the messages kept).
     pub fn message_count(&self) -> u64 {
         self.count
     }
 
-    fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>, BagError> {
+    /// Messages that are in the file for sure (in chunks written out).
+    pub fn committed_message_count(&self) -> u64 {
+        self.committed.count
+    }
+
+    fn writer(&mut self) -> Result<&mut mcap::Writer<Tracked<S>>, BagError> {
         if let Some(msg) = &self.failed {
             return Err(BagError::Failed {
                 path: self.mcap_path.clone(),
@@ -205,11 +428,19 @@ impl BagWriter {
         let schema_id = match self.schemas.get(type_name) {
             Some(&id) => id,
             None => {
+                // Schema and channel records go into the chunk in memory: no I/O here.
                 let id = self
                     .writer()?
                     .add_schema(type_name, "ros2msg", schema_text.as_bytes())
                     .map_err(|e| mcap_err(&path, e))?;
                 self.schemas.insert(type_name.to_string(), id);
+                self.schema_entries.push(SchemaEntry {
+                    id,
+                    name: type_name.to_string(),
+                    data: schema_text.as_bytes().to_vec(),
+                });
+                self.chunk_bytes += 32 + (type_name.len() + schema_text.len()) as u64;
+                self.dirty = true;
                 id
             }
         };
@@ -226,12 +457,16 @@ impl BagWriter {
             .writer()?
             .add_channel(schema_id, name, "cdr", &metadata)
             .map_err(|e| mcap_err(&path, e))?;
+        self.chunk_bytes += 64 + (name.len() + qos_yaml.len() + type_hash.len()) as u64;
+        self.dirty = true;
         self.topics.push(TopicEntry {
             name: name.to_string(),
             type_name: type_name.to_string(),
             qos_yaml,
             type_hash: type_hash.to_string(),
             channel_id,
+            schema_id,
+            channel_metadata: metadata,
             count: 0,
         });
         Ok(TopicId(self.topics.len() - 1))
@@ -302,26 +537,329 @@ impl BagWriter {
             log_time: stamp_ns,
             publish_time: stamp_ns,
         };
-        let path = self.mcap_path.clone();
         let r = self.writer()?.write_to_known_channel(&header, payload);
         if let Err(e) = r {
-            let e = mcap_err(&path, e);
-            self.failed = Some(e.to_string());
-            return Err(e);
+            return Err(self.fail(self.mcap_path.clone(), io_of(e)));
         }
         self.sequence = self.sequence.wrapping_add(1);
         self.topics[topic.0].count += 1;
         self.count += 1;
         self.start_ns = self.start_ns.min(stamp_ns);
         self.end_ns = self.end_ns.max(stamp_ns);
+        // Message record: opcode, length, 22 header bytes; index entry 16 bytes.
+        self.chunk_bytes += payload.len() as u64 + 9 + 22 + 16;
+        self.dirty = true;
+        if self.chunk_bytes >= CHUNK_SIZE {
+            self.commit(true)?;
+        }
         Ok(())
     }
 
-    /// Finish the current chunk and flush it to the file, so a crash after
-    /// this point loses nothing before it (recoverable with `mcap recover`).
+    /// Finish the current chunk and write it to the file (done by itself
+    /// every [`CHUNK_SIZE`] bytes), so a crash after this point loses nothing
+    /// before it (recoverable with `mcap recover`).
     pub fn flush(&mut self) -> Result<(), BagError> {
-        let path = self.mcap_path.clone();
-        self.writer()?.flush().map_err(|e| mcap_err(&path, e))
+        self.writer()?;
+        self.commit(true)
+    }
+
+    /// Write the chunk being filled to the file and record what is now safe
+    /// there; then grow the reserve if the summary outgrew it. A failure
+    /// closes the bag at the previous chunk (`fail`).
+    fn commit(&mut self, grow_reserve: bool) -> Result<(), BagError> {
+        let Some(writer) = self.writer.as_mut() else {
+            return Err(BagError::Finished);
+        };
+        if let Err(e) = writer.flush() {
+            return Err(self.fail(self.mcap_path.clone(), io_of(e)));
+        }
+        if self.dirty {
+            self.chunks += 1;
+        }
+        self.dirty = false;
+        self.chunk_bytes = 0;
+        self.committed = Committed {
+            pos: self.pos.load(Ordering::Relaxed),
+            count: self.count,
+            topic_counts: self.topics.iter().map(|t| t.count).collect(),
+            start_ns: self.start_ns,
+            end_ns: self.end_ns,
+            chunks: self.chunks,
+        };
+        if grow_reserve {
+            let need = self.reserve_needed();
+            if need > self.reserve_len {
+                if let Some(f) = self.reserve.as_mut() {
+                    if let Err(e) = write_zeros(f, need - self.reserve_len) {
+                        return Err(self.fail(self.reserve_path.clone(), e));
+                    }
+                    self.reserve_len = need;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Space closing the bag takes at most (summary, metadata record,
+    /// metadata.yaml and its temporary copy, file system blocks), rounded up
+    /// to 64 KiB.
+    fn reserve_needed(&self) -> u64 {
+        let schemas: u64 = self
+            .schema_entries
+            .iter()
+            .map(|s| 64 + (s.name.len() + s.data.len()) as u64)
+            .sum();
+        let topics = self.topics.len() as u64;
+        let channels: u64 = self
+            .topics
+            .iter()
+            .map(|t| {
+                let meta: usize = t
+                    .channel_metadata
+                    .iter()
+                    .map(|(k, v)| k.len() + v.len() + 8)
+                    .sum();
+                64 + (t.name.len() + meta) as u64
+            })
+            .sum();
+        let yaml = 2048 + 1024 * topics;
+        let chunk_index = 128 + 10 * topics;
+        let need =
+            schemas + channels + 3 * yaml + (u64::from(self.chunks) + 1) * chunk_index + 32 * 1024;
+        need.div_ceil(RESERVE_STEP).max(1) * RESERVE_STEP
+    }
+
+    fn release_reserve(&mut self) {
+        if self.reserve.take().is_some() {
+            if let Err(e) = std::fs::remove_file(&self.reserve_path) {
+                log::warn!("removing {}: {e}", self.reserve_path.display());
+            }
+        }
+    }
+
+    /// A write to `file` failed with `error`: go back to the last chunk
+    /// written, close the bag there and describe it all in one error. The
+    /// writer accepts nothing after this.
+    fn fail(&mut self, file: PathBuf, error: io::Error) -> BagError {
+        let lost = self.count.saturating_sub(self.committed.count);
+        self.count = self.committed.count;
+        for (t, &n) in self.topics.iter_mut().zip(&self.committed.topic_counts) {
+            t.count = n;
+        }
+        for t in self
+            .topics
+            .iter_mut()
+            .skip(self.committed.topic_counts.len())
+        {
+            t.count = 0;
+        }
+        self.start_ns = self.committed.start_ns;
+        self.end_ns = self.committed.end_ns;
+        self.chunks = self.committed.chunks;
+        let close_error = self.recover().err();
+        let err = BagError::WriteFailed {
+            dir: self.dir.clone(),
+            file,
+            error,
+            kept: self.count,
+            lost,
+            kept_until_ns: if self.count == 0 { 0 } else { self.end_ns },
+            close_error,
+        };
+        self.failed = Some(err.to_string());
+        err
+    }
+
+    /// Cut the MCAP file back to the last complete chunk and close it there;
+    /// then write metadata.yaml. Frees the reserve first.
+    fn recover(&mut self) -> Result<(), String> {
+        self.release_reserve();
+        let Some(writer) = self.writer.take() else {
+            return Err("the file was already closed".into());
+        };
+        // into_inner hands back the sink without writing anything more.
+        let mut sink = writer.into_inner().inner;
+        let end = self.committed.pos;
+        let file = self.mcap_path.display().to_string();
+        let hint = format!(
+            "`mcap recover {file}` may restore the first {} messages",
+            self.count
+        );
+        sink.set_len(end).map_err(|e| {
+            format!(
+                "cutting {file} back to its last complete chunk ({end} bytes) failed: {e}; {hint}"
+            )
+        })?;
+        let chunks = match scan_chunks(&mut sink, end) {
+            Ok(c) => c,
+            Err(e) => {
+                // The error says the bag was closed; this detail is for debugging.
+                log::debug!(
+                    "{file}: indexing the chunks kept failed ({e}); the summary has no chunk index"
+                );
+                Vec::new()
+            }
+        };
+        if let Err(e) = write_tail(&mut sink, end, &self.closing_records(end, &chunks, true)) {
+            // The smallest valid ending: data end and a footer without summary.
+            log::debug!("{file}: writing the summary after a failed write failed ({e}); writing a footer only");
+            sink.set_len(end).map_err(|e2| {
+                format!("writing the footer of {file} failed ({e}), and cutting it back again too: {e2}; {hint}")
+            })?;
+            write_tail(&mut sink, end, &self.closing_records(end, &[], false))
+                .map_err(|e| format!("writing the footer of {file} failed: {e}; {hint}"))?;
+        }
+        self.write_metadata_yaml().map_err(|e| {
+            format!(
+                "writing {e}; {file} itself is closed and holds the {} messages (`ros2 bag reindex` rebuilds metadata.yaml)",
+                self.count
+            )
+        })
+    }
+
+    /// The records that end the file after its data at `end`: with `full`, the
+    /// `rosbag2` metadata record, data end, summary (schemas, channels,
+    /// statistics, `chunks` indexes, metadata index), summary offsets, footer;
+    /// else data end and a footer without summary. CRCs are 0 (not computed,
+    /// as the MCAP specification allows).
+    fn closing_records(&self, end: u64, chunks: &[ChunkFound], full: bool) -> Vec<u8> {
+        let mut b = Vec::with_capacity(16 * 1024);
+        let mut metadata_at = None;
+        if full {
+            let yaml = self.metadata_yaml(false);
+            let start = b.len();
+            record(&mut b, 0x0C, |r| {
+                put_str(r, "rosbag2");
+                put_map(r, |m| {
+                    put_str(m, "serialized_metadata");
+                    put_str(m, &yaml);
+                });
+            });
+            metadata_at = Some((end + start as u64, (b.len() - start) as u64));
+        }
+        record(&mut b, 0x0F, |r| put_u32(r, 0));
+        let mut summary_start = 0;
+        let mut offsets_start = 0;
+        if full {
+            summary_start = end + b.len() as u64;
+            let mut groups: Vec<(u8, u64, u64)> = Vec::new();
+            let mut group = |b: &mut Vec<u8>, op: u8, f: &mut dyn FnMut(&mut Vec<u8>)| {
+                let s = b.len();
+                f(b);
+                if b.len() > s {
+                    groups.push((op, end + s as u64, (b.len() - s) as u64));
+                }
+            };
+            group(&mut b, 0x03, &mut |b: &mut Vec<u8>| {
+                for s in &self.schema_entries {
+                    record(b, 0x03, |r| {
+                        put_u16(r, s.id);
+                        put_str(r, &s.name);
+                        put_str(r, "ros2msg");
+                        put_u32(r, s.data.len() as u32);
+                        r.extend_from_slice(&s.data);
+                    });
+                }
+            });
+            group(&mut b, 0x04, &mut |b: &mut Vec<u8>| {
+                for t in &self.topics {
+                    record(b, 0x04, |r| {
+                        put_u16(r, t.channel_id);
+                        put_u16(r, t.schema_id);
+                        put_str(r, &t.name);
+                        put_str(r, "cdr");
+                        put_map(r, |m| {
+                            for (k, v) in &t.channel_metadata {
+                                put_str(m, k);
+                                put_str(m, v);
+                            }
+                        });
+                    });
+                }
+            });
+            group(&mut b, 0x0B, &mut |b: &mut Vec<u8>| {
+                record(b, 0x0B, |r| {
+                    put_u64(r, self.count);
+                    put_u16(r, self.schema_entries.len() as u16);
+                    put_u32(r, self.topics.len() as u32);
+                    put_u32(r, 0);
+                    put_u32(r, 1);
+                    put_u32(r, self.chunks);
+                    let (s, e) = if self.count == 0 {
+                        (0, 0)
+                    } else {
+                        (self.start_ns, self.end_ns)
+                    };
+                    put_u64(r, s);
+                    put_u64(r, e);
+                    put_map(r, |m| {
+                        let mut counts: BTreeMap<u16, u64> = BTreeMap::new();
+                        for t in self.topics.iter().filter(|t| t.count > 0) {
+                            *counts.entry(t.channel_id).or_default() += t.count;
+                        }
+                        for (id, n) in counts {
+                            put_u16(m, id);
+                            put_u64(m, n);
+                        }
+                    });
+                });
+            });
+            group(&mut b, 0x08, &mut |b: &mut Vec<u8>| {
+                for c in chunks {
+                    record(b, 0x08, |r| {
+                        put_u64(r, c.start_time);
+                        put_u64(r, c.end_time);
+                        put_u64(r, c.offset);
+                        put_u64(r, c.length);
+                        put_map(r, |m| {
+                            for (&id, &off) in &c.index_offsets {
+                                put_u16(m, id);
+                                put_u64(m, off);
+                            }
+                        });
+                        put_u64(r, c.index_length);
+                        put_str(r, &c.compression);
+                        put_u64(r, c.compressed_size);
+                        put_u64(r, c.uncompressed_size);
+                    });
+                }
+            });
+            group(&mut b, 0x0D, &mut |b: &mut Vec<u8>| {
+                if let Some((offset, length)) = metadata_at {
+                    record(b, 0x0D, |r| {
+                        put_u64(r, offset);
+                        put_u64(r, length);
+                        put_str(r, "rosbag2");
+                    });
+                }
+            });
+            offsets_start = end + b.len() as u64;
+            for (op, start, length) in groups {
+                record(&mut b, 0x0E, |r| {
+                    r.push(op);
+                    put_u64(r, start);
+                    put_u64(r, length);
+                });
+            }
+        }
+        record(&mut b, 0x02, |r| {
+            put_u64(r, summary_start);
+            put_u64(r, offsets_start);
+            put_u32(r, 0);
+        });
+        b.extend_from_slice(mcap::MAGIC);
+        b
+    }
+
+    fn write_metadata_yaml(&self) -> Result<(), BagError> {
+        let meta_path = self.dir.join("metadata.yaml");
+        let tmp = self.dir.join(".metadata.yaml.tmp");
+        let r = std::fs::write(&tmp, self.metadata_yaml(true))
+            .and_then(|()| std::fs::rename(&tmp, &meta_path));
+        if r.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        r.map_err(|e| BagError::io(&meta_path, e))
     }
 
     fn metadata_yaml(&self, with_key: bool) -> String {
@@ -403,37 +941,49 @@ impl BagWriter {
     }
 
     fn close(&mut self) -> Result<BagSummary, BagError> {
-        let Some(mut writer) = self.writer.take() else {
+        if let Some(msg) = &self.failed {
+            return Err(BagError::Failed {
+                path: self.mcap_path.clone(),
+                message: msg.clone(),
+            });
+        }
+        if self.writer.is_none() {
             return Err(BagError::Finished);
-        };
+        }
+        // The last chunk first: if it does not fit, the bag closes at the one before.
+        self.commit(false)?;
+        // Its space is for the summary and metadata.yaml.
+        self.release_reserve();
         let path = self.mcap_path.clone();
         let inner = self.metadata_yaml(false);
         let mut meta = BTreeMap::new();
         meta.insert("serialized_metadata".to_string(), inner);
-        let r = (|| -> Result<(), BagError> {
-            writer
-                .write_metadata(&mcap::records::Metadata {
-                    name: "rosbag2".into(),
-                    metadata: meta,
-                })
-                .map_err(|e| mcap_err(&path, e))?;
-            writer.finish().map_err(|e| mcap_err(&path, e))?;
-            let mut buf = writer.into_inner();
-            buf.flush().map_err(|e| BagError::io(&path, e))?;
-            let file = buf
-                .into_inner()
-                .map_err(|e| BagError::io(&path, e.into_error()))?;
-            file.sync_all().map_err(|e| BagError::io(&path, e))?;
-            Ok(())
-        })();
-        // metadata.yaml is written even when the MCAP summary failed, so
-        // `ros2 bag reindex` / `mcap recover` have something to start from.
-        let meta_path = self.dir.join("metadata.yaml");
-        let tmp = self.dir.join(".metadata.yaml.tmp");
-        let w = std::fs::write(&tmp, self.metadata_yaml(true))
-            .and_then(|()| std::fs::rename(&tmp, &meta_path))
-            .map_err(|e| BagError::io(&meta_path, e));
-        r?;
+        let Some(writer) = self.writer.as_mut() else {
+            return Err(BagError::Finished);
+        };
+        let r = writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "rosbag2".into(),
+                metadata: meta,
+            })
+            .and_then(|()| writer.finish().map(drop));
+        if let Err(e) = r {
+            // Everything up to the last chunk is in the file: close it there by hand.
+            return Err(self.fail(path, io_of(e)));
+        }
+        let Some(writer) = self.writer.take() else {
+            return Err(BagError::Finished);
+        };
+        let mut sink = writer.into_inner().inner;
+        let synced = sink
+            .flush()
+            .and_then(|()| sink.sync_all())
+            .map_err(|e| BagError::io(&path, e));
+        drop(sink);
+        // metadata.yaml is written even when syncing failed, so `ros2 bag
+        // reindex` / `mcap recover` have something to start from.
+        let w = self.write_metadata_yaml();
+        synced?;
         w?;
         Ok(self.summary())
     }
@@ -445,14 +995,126 @@ impl BagWriter {
     }
 }
 
-impl Drop for BagWriter {
+impl<S: BagSink> Drop for BagWriter<S> {
     fn drop(&mut self) {
-        if self.writer.is_some() {
+        if self.writer.is_some() && self.failed.is_none() {
             if let Err(e) = self.close() {
                 log::error!("closing bag {}: {e}", self.dir.display());
             }
         }
     }
+}
+
+fn write_tail<S: BagSink>(sink: &mut S, end: u64, tail: &[u8]) -> io::Result<()> {
+    sink.seek(SeekFrom::Start(end))?;
+    sink.write_all(tail)?;
+    sink.flush()?;
+    sink.sync_all()
+}
+
+/// Append a record: opcode, little-endian u64 length, body.
+fn record(b: &mut Vec<u8>, op: u8, body: impl FnOnce(&mut Vec<u8>)) {
+    b.push(op);
+    let at = b.len();
+    b.extend_from_slice(&[0; 8]);
+    body(b);
+    let len = (b.len() - at - 8) as u64;
+    b[at..at + 8].copy_from_slice(&len.to_le_bytes());
+}
+
+fn put_u16(b: &mut Vec<u8>, v: u16) {
+    b.extend_from_slice(&v.to_le_bytes());
+}
+
+fn put_u32(b: &mut Vec<u8>, v: u32) {
+    b.extend_from_slice(&v.to_le_bytes());
+}
+
+fn put_u64(b: &mut Vec<u8>, v: u64) {
+    b.extend_from_slice(&v.to_le_bytes());
+}
+
+fn put_str(b: &mut Vec<u8>, s: &str) {
+    put_u32(b, s.len() as u32);
+    b.extend_from_slice(s.as_bytes());
+}
+
+/// An MCAP map: u32 byte length, then the entries `entries` appends.
+fn put_map(b: &mut Vec<u8>, entries: impl FnOnce(&mut Vec<u8>)) {
+    let at = b.len();
+    put_u32(b, 0);
+    entries(b);
+    let len = (b.len() - at - 4) as u32;
+    b[at..at + 4].copy_from_slice(&len.to_le_bytes());
+}
+
+fn bad(what: &str) -> io::Error {
+    io::Error::new(io::ErrorKind::InvalidData, what.to_string())
+}
+
+fn read_u64(r: &mut impl Read) -> io::Result<u64> {
+    let mut b = [0u8; 8];
+    r.read_exact(&mut b)?;
+    Ok(u64::from_le_bytes(b))
+}
+
+/// The chunks (and their message indexes) of the first `end` bytes of an
+/// MCAP file, read record by record (headers only).
+fn scan_chunks<R: Read + Seek>(r: &mut R, end: u64) -> io::Result<Vec<ChunkFound>> {
+    let mut out: Vec<ChunkFound> = Vec::new();
+    let mut pos = mcap::MAGIC.len() as u64;
+    while pos < end {
+        r.seek(SeekFrom::Start(pos))?;
+        let mut op = [0u8; 1];
+        r.read_exact(&mut op)?;
+        let len = read_u64(r)?;
+        let next = pos
+            .checked_add(9)
+            .and_then(|p| p.checked_add(len))
+            .filter(|&n| n <= end)
+            .ok_or_else(|| bad("a record runs past the data kept"))?;
+        match op[0] {
+            0x06 => {
+                let start_time = read_u64(r)?;
+                let end_time = read_u64(r)?;
+                let uncompressed_size = read_u64(r)?;
+                let mut crc_len = [0u8; 8];
+                r.read_exact(&mut crc_len)?;
+                let n = u32::from_le_bytes([crc_len[4], crc_len[5], crc_len[6], crc_len[7]]);
+                if n > 64 {
+                    return Err(bad("chunk compression name too long"));
+                }
+                let mut name = vec![0u8; n as usize];
+                r.read_exact(&mut name)?;
+                let compressed_size = read_u64(r)?;
+                out.push(ChunkFound {
+                    start_time,
+                    end_time,
+                    offset: pos,
+                    length: next - pos,
+                    index_offsets: BTreeMap::new(),
+                    index_length: 0,
+                    compression: String::from_utf8(name)
+                        .map_err(|_| bad("chunk compression name"))?,
+                    compressed_size,
+                    uncompressed_size,
+                });
+            }
+            0x07 => {
+                let mut ch = [0u8; 2];
+                r.read_exact(&mut ch)?;
+                if let Some(c) = out.last_mut() {
+                    if c.offset + c.length + c.index_length == pos {
+                        c.index_offsets.insert(u16::from_le_bytes(ch), pos);
+                        c.index_length += next - pos;
+                    }
+                }
+            }
+            _ => {}
+        }
+        pos = next;
+    }
+    Ok(out)
 }
 
 /// A YAML scalar: plain when safe, else double-quoted.

@@ -355,6 +355,19 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     };
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("cannot create {}", a.output.display()))?;
+    // The bag before any output file: an unwritable bag path stops the run
+    // before anything is written or overwritten.
+    let mut recorder = match &a.bag {
+        Some(dir) => Some(
+            myolattice::bag::SimulationRecorder::create(
+                dir,
+                myolattice::bag::RecorderConfig::default(),
+                &groups,
+            )
+            .map_err(|e| anyhow::anyhow!("cannot create bag {}: {e}", dir.display()))?,
+        ),
+        None => None,
+    };
     let create = |name: &str| -> Result<std::io::BufWriter<std::fs::File>> {
         let p = a.output.join(name);
         Ok(std::io::BufWriter::new(
@@ -374,17 +387,6 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         Some(w)
     } else {
         None
-    };
-    let mut recorder = match &a.bag {
-        Some(dir) => Some(
-            myolattice::bag::SimulationRecorder::create(
-                dir,
-                myolattice::bag::RecorderConfig::default(),
-                &groups,
-            )
-            .with_context(|| format!("cannot create bag {}", dir.display()))?,
-        ),
-        None => None,
     };
     let mut vtk_series = match &a.vtk_series {
         Some(dir) => {
@@ -462,6 +464,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     };
     write_step(muscle.state(), &muscle, &mut state_csv, &mut fibre_csv)?;
     let mut failure = None;
+    let mut bag_failure = None;
     let mut interrupted = false;
     for _ in 0..steps {
         if stop.load(Ordering::Relaxed) {
@@ -501,7 +504,12 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             }
         }
         if let Some(r) = recorder.as_mut() {
-            r.record(s, &exc)?;
+            if let Err(e) = r.record(s, &exc) {
+                // The recorder has closed the bag at its last complete chunk;
+                // the other outputs are finished below as after an interrupt.
+                bag_failure = Some(e);
+                break;
+            }
         }
         if let Some(v) = vtk_series.as_mut() {
             v.observe(&muscle)?;
@@ -519,8 +527,12 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         w.flush()?;
     }
     if let Some(r) = recorder {
-        let summary = r.finish()?;
-        eprintln!("bag: {} messages", summary.message_count);
+        if bag_failure.is_none() {
+            match r.finish() {
+                Ok(summary) => eprintln!("bag: {} messages", summary.message_count),
+                Err(e) => bag_failure = Some(e),
+            }
+        }
     }
     if let Some(v) = vtk_series {
         let pngs = v.pngs().to_vec();
@@ -572,6 +584,13 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         mean(s, |f| f.length) * 1e3,
         mean(s, |f| f.pennation).to_degrees()
     );
+    if let Some(e) = bag_failure {
+        bail!(
+            "{e}; the other outputs up to t = {:.4} s were written to {}",
+            s.time,
+            a.output.display()
+        );
+    }
     if interrupted {
         bail!(
             "interrupted at t = {:.4} s; outputs up to then were written to {} (and closed)",
