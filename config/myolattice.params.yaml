@@ -14,7 +14,7 @@
     stale_decay_time: 0.05    # s: time constant of the decay to 0 when stale
     kinematics_timeout: 0.5   # s without a valid joint state / length before kinematics are stale (held)
     kinematics_max_extrapolation: 0.02  # s: longest extrapolation with the joint velocities
-    max_consecutive_faults: 20  # failed steps in a row (each reset to rest) before a clean stop
+    max_consecutive_faults: 20  # failed steps in a row, or within 1 s, each reset to rest, before a clean stop
     warn_interval: 1.0        # s between two warnings of one kind
     marker_color: activation  # activation | pennation
     marker_max_fibres: 64

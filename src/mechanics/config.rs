@@ -280,6 +280,24 @@ impl MechanicsConfig {
             value: String::new(),
             requirement: e.to_string(),
         })?;
+        // Upper bounds far above any tissue (bone is ~2e10 Pa, water's bulk modulus 2.2e9 Pa):
+        // beyond them the numbers are typos, and the integrator's conditioning is lost.
+        fn at_most(field: &str, v: f64, max: f64) -> Result<(), ConfigError> {
+            if v <= max {
+                Ok(())
+            } else {
+                Err(ConfigError {
+                    field: field.into(),
+                    value: v.to_string(),
+                    requirement: format!("must be at most {max:e} (physically implausible)"),
+                })
+            }
+        }
+        at_most("tissue.youngs_modulus", self.tissue.youngs_modulus, 1e10)?;
+        at_most("volume.bulk_modulus", self.volume.bulk_modulus, 1e12)?;
+        at_most("aponeurosis.youngs_modulus", self.aponeurosis.youngs_modulus, 1e11)?;
+        at_most("insertion.tendon_stiffness", self.insertion.tendon_stiffness, 1e9)?;
+        at_most("specific_tension", self.specific_tension, 1e7)?;
         positive("tissue.youngs_modulus", self.tissue.youngs_modulus)?;
         non_negative("tissue.damping_time", self.tissue.damping_time)?;
         positive("volume.bulk_modulus", self.volume.bulk_modulus)?;
@@ -429,6 +447,9 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(e.field, "joints[0].moment_arm[1]");
+        let e = MechanicsConfig::from_yaml_str("tissue:\n  youngs_modulus: 1.0e15\n", "x").unwrap_err();
+        assert_eq!(e.field, "tissue.youngs_modulus");
+        assert!(e.requirement.contains("implausible"), "{e}");
     }
 
     #[test]

@@ -435,6 +435,9 @@ impl ActivationInput {
             } else {
                 0.0
             };
+            // A negative or NaN step (or inf/inf) must neither grow the output past 1 nor
+            // make it NaN: it decays nothing.
+            let f = if f.is_nan() { 1.0 } else { f.min(1.0) };
             for x in self.output.iter_mut() {
                 *x *= f;
                 if *x < 1e-12 {
@@ -584,6 +587,35 @@ mod tests {
         let mut j = ActivationInput::new(vec!["g".into()], cfg);
         j.tick(100.0, dt);
         assert!(!j.is_stale());
+    }
+
+    #[test]
+    fn stale_decay_with_a_bad_step_stays_in_range() {
+        // Found by fuzzing (fuzz/regressions/activation_command/negative_dt): a negative dt
+        // while stale made exp(-dt/τ) > 1 and the output grew to 4.5e213.
+        let cfg = InputConfig {
+            timeout: 0.1,
+            decay_time: 0.05,
+            warn_interval: 1.0,
+        };
+        let mut i = ActivationInput::new(vec!["g".into()], cfg);
+        i.apply_values(0.0, &[], &[0.8]).unwrap();
+        i.tick(1.0, 1e-3);
+        assert!(i.is_stale());
+        let before = i.output()[0];
+        for dt in [-1.0, -1e300, f64::NAN, f64::NEG_INFINITY] {
+            assert_eq!(i.tick(1.0, dt), &[before], "dt = {dt}");
+        }
+        assert_eq!(i.tick(1.0, f64::INFINITY), &[0.0]);
+        let mut j = ActivationInput::new(
+            vec!["g".into()],
+            InputConfig {
+                decay_time: f64::INFINITY,
+                ..cfg
+            },
+        );
+        j.apply_values(0.0, &[], &[0.8]).unwrap();
+        assert_eq!(j.tick(1.0, f64::INFINITY), &[0.8], "inf / inf decays nothing");
     }
 
     #[test]

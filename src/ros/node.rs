@@ -259,6 +259,10 @@ struct MuscleStats {
     read_errors: u64,
     shm_errors: u64,
     consecutive_faults: u64,
+    fault_resets: u64,
+    /// Faults since `window_start` (a step count), for the faults-per-second limit.
+    window_faults: u64,
+    window_start: u64,
 }
 
 const P_TORQUES: usize = 6;
@@ -606,7 +610,7 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         let b = s.backend.as_ref();
         let ep = &c.ep;
         log::info!(
-            "{} on domain {}{}: model '{}', {} fibres, groups [{}], joints [{}], dt {} ms; topics {} {} {} {} {} {} {} {} {} {}; service {}",
+            "node {} on domain {}{}: model '{}', {} fibres, groups [{}], joints [{}], dt {} ms; topics {} {} {} {} {} {} {} {} {} {}; service {}",
             c.label,
             disc.domain_id,
             if disc.localhost_only { " (localhost only)" } else { "" },
@@ -1129,6 +1133,14 @@ impl Loop {
 
     fn fault(&mut self, c: &mut Channel, s: &mut Slot, now: f64, what: String) {
         c.stats.consecutive_faults += 1;
+        c.stats.fault_resets += 1;
+        // faults per second of simulated time, so intermittent failures are caught too
+        let window = (1.0 / self.dt).round().max(1.0) as u64;
+        if self.total_steps - c.stats.window_start >= window {
+            c.stats.window_start = self.total_steps;
+            c.stats.window_faults = 0;
+        }
+        c.stats.window_faults += 1;
         if now - c.last_fault_log >= self.settings.warn_interval {
             let extra = c.stats.step_errors + c.stats.non_finite_states - c.fault_logged;
             c.fault_logged = c.stats.step_errors + c.stats.non_finite_states;
@@ -1141,11 +1153,18 @@ impl Loop {
         }
         s.backend.reset();
         let limit = self.settings.max_consecutive_faults as u64;
-        if c.stats.consecutive_faults >= limit && self.fatal.is_none() {
-            self.fatal = Some(format!(
-                "{}: {limit} failed steps in a row even after resets to rest ({what}); stopping",
-                c.label
-            ));
+        if self.fatal.is_none() {
+            if c.stats.consecutive_faults >= limit {
+                self.fatal = Some(format!(
+                    "{}: {limit} failed steps in a row even after resets to rest ({what}); stopping",
+                    c.label
+                ));
+            } else if c.stats.window_faults >= limit {
+                self.fatal = Some(format!(
+                    "{}: {limit} failed steps within 1 s of simulated time, each after a reset to rest ({what}); stopping",
+                    c.label
+                ));
+            }
         }
     }
 
@@ -1334,7 +1353,9 @@ impl Loop {
                 KeyValue::new("consecutive_faults", ms.consecutive_faults),
                 KeyValue::new("publish_errors", ms.publish_errors),
                 KeyValue::new("read_errors", ms.read_errors + st.read_errors),
-                KeyValue::new("resets", st.resets),
+                KeyValue::new("resets", st.resets + ms.fault_resets),
+                KeyValue::new("service_resets", st.resets),
+                KeyValue::new("fault_resets", ms.fault_resets),
                 KeyValue::new("published_muscle_state", ms.published[P_STATE]),
                 KeyValue::new("published_tendon_force", ms.published[P_WRENCH]),
                 KeyValue::new("published_fibre_states", ms.published[P_FIBRES]),

@@ -104,7 +104,7 @@ pub fn declarations() -> Vec<ParamDecl> {
             "max_consecutive_faults",
             Integer(20),
             false,
-            "failed steps in a row (each followed by a reset) before the node stops",
+            "failed steps in a row, or within 1 s, each followed by a reset, before the node stops",
         ),
         d(
             "warn_interval",
