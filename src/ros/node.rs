@@ -375,11 +375,14 @@ fn subscription<M: RosMessage>(
         .map_err(dds(fqn))
 }
 
-/// The muscles a node simulates, with their names (`None`: the single unnamed muscle).
+/// A muscle of the node: its name in the muscles file (`None`: the single unnamed muscle).
+type NamedSpec = (Option<String>, BackendSpec);
+
+/// The muscles a node simulates and the stepping thread count.
 fn muscle_entries(
     opts: &NodeRunOptions,
     settings: &Settings,
-) -> Result<(Vec<(Option<String>, BackendSpec)>, usize), NodeError> {
+) -> Result<(Vec<NamedSpec>, usize), NodeError> {
     if let Some(path) = &opts.muscles {
         if opts.backend.model.is_some() || opts.backend.config.is_some() {
             return Err(NodeError::Parameter(
@@ -531,8 +534,10 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         } else {
             None
         };
-        let mut msg_torques = JointState::default();
-        msg_torques.name = coupling.joints().iter().map(|j| j.name.clone()).collect();
+        let msg_torques = JointState {
+            name: coupling.joints().iter().map(|j| j.name.clone()).collect(),
+            ..Default::default()
+        };
         let label = match name {
             Some(n) => format!("{}/{n}", id.fully_qualified()),
             None => id.fully_qualified(),
@@ -1369,7 +1374,7 @@ impl Loop {
                 KeyValue::new("use_sim_time", self.settings.use_sim_time),
             ];
             for (name, t) in c.msg_torques.name.iter().zip(&c.torques) {
-                values.push(KeyValue::new(&format!("torque_{name}_Nm"), format!("{t:.4}")));
+                values.push(KeyValue::new(format!("torque_{name}_Nm"), format!("{t:.4}")));
             }
             status.push(DiagnosticStatus {
                 level,
