@@ -44,10 +44,12 @@ fn ensemble(c: &mut Criterion) {
                 &n,
                 |b, _| {
                     b.iter(|| {
-                        // a slowly moving joint, as in a gait loop
+                        // a slowly moving joint, dorsiflexed (the muscle stretched; see
+                        // docs/kinematics.md on shortening)
                         t += 1e-3;
                         for i in 0..n {
-                            e.muscle_mut(i).set_joint_angles(&[0.1 * (t * 6.0).sin()]);
+                            e.muscle_mut(i)
+                                .set_joint_angles(&[-0.08 + 0.05 * (t * 6.0).sin()]);
                         }
                         for f in e.step() {
                             assert!(f.is_none());
