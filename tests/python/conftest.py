@@ -110,9 +110,28 @@ def activate_install(install: Path) -> None:
     for sp in glob.glob(str(install / "lib" / "python3*" / "site-packages")):
         if sp not in sys.path:
             sys.path.insert(0, sp)
-    # The loader reads LD_LIBRARY_PATH only at start-up: preload the generated libraries.
+    # The loader reads LD_LIBRARY_PATH only at start-up: preload the generated libraries, and
+    # before them any dependency the loader cannot find by itself (the ROS libraries of the
+    # venv, e.g. libgeometry_msgs__rosidl_generator_c.so, when rclpy is not imported yet).
     for so in sorted(glob.glob(str(install / "lib" / "libmyolattice__*.so"))):
-        ctypes.CDLL(so, mode=ctypes.RTLD_GLOBAL)
+        _load_with_dependencies(so)
+
+
+def _load_with_dependencies(so: str, depth: int = 0) -> None:
+    for _ in range(64):
+        try:
+            ctypes.CDLL(so, mode=ctypes.RTLD_GLOBAL)
+            return
+        except OSError as e:
+            missing = str(e).split(":", 1)[0].strip()
+            if depth > 8 or not missing.startswith("lib") or missing == os.path.basename(so):
+                raise
+            found = [p for d in (Path(sys.prefix) / "lib", *Path(sys.prefix).glob("lib/python3*/site-packages/*"))
+                     for p in [d / missing] if p.is_file()]
+            if not found:
+                raise
+            _load_with_dependencies(str(found[0]), depth + 1)
+    raise OSError(f"cannot load {so}")
 
 
 @pytest.fixture(scope="session")
