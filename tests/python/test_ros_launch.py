@@ -1,6 +1,7 @@
 """The launch files at least parse (Jazzy's `launch`/`launch_ros` are not on PyPI, so they are not run).
 
-Checked: the Python launch file compiles and defines generate_launch_description
+Checked: the Python launch file compiles, defines generate_launch_description, and run against
+stand-ins of launch/launch_ros builds the documented node (namespace, params file, model, demo);
 with the documented arguments; the XML launch file is well-formed and declares
 the same arguments and the node; the params file they use parses and targets
 every node name (`/**`).
@@ -45,3 +46,65 @@ def test_params_file_is_ros_yaml():
     d = yaml.safe_load((ROOT / "config" / "myolattice.params.yaml").read_text())
     p = d["/**"]["ros__parameters"]
     assert p["state_rate"] == 1000.0 and p["frame_id"] == "soleus"
+
+
+def test_python_launch_file_builds_the_documented_node(tmp_path, monkeypatch):
+    """Executes the Python launch file against minimal stand-ins of launch/launch_ros (not on PyPI)
+    and checks the node it would start: package, executable, namespace, params file and model."""
+    import importlib.util
+    import sys
+    import types
+
+    created = {}
+
+    class LaunchConfiguration:
+        def __init__(self, name):
+            self.name = name
+
+        def perform(self, context):
+            return context[self.name]
+
+    class DeclareLaunchArgument:
+        def __init__(self, name, default_value="", description=""):
+            self.name, self.default_value = name, default_value
+
+    class OpaqueFunction:
+        def __init__(self, function):
+            self.function = function
+
+    class LaunchDescription(list):
+        pass
+
+    def node(**kw):
+        created.update(kw)
+        return kw
+
+    share = tmp_path / "share" / "myolattice"
+    stubs = {
+        "launch": types.SimpleNamespace(LaunchDescription=LaunchDescription),
+        "launch.actions": types.SimpleNamespace(DeclareLaunchArgument=DeclareLaunchArgument,
+                                                OpaqueFunction=OpaqueFunction),
+        "launch.substitutions": types.SimpleNamespace(LaunchConfiguration=LaunchConfiguration),
+        "launch_ros": types.SimpleNamespace(),
+        "launch_ros.actions": types.SimpleNamespace(Node=node),
+        "ament_index_python": types.SimpleNamespace(),
+        "ament_index_python.packages": types.SimpleNamespace(get_package_share_directory=lambda p: str(share)),
+    }
+    for name, mod in stubs.items():
+        monkeypatch.setitem(sys.modules, name, mod)
+    spec = importlib.util.spec_from_file_location("myolattice_launch", ROOT / "launch" / "myolattice.launch.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    ld = mod.generate_launch_description()
+    defaults = {a.name: a.default_value for a in ld if isinstance(a, DeclareLaunchArgument)}
+    assert defaults["params_file"] == str(share / "config" / "myolattice.params.yaml")
+    opaque = [a for a in ld if isinstance(a, OpaqueFunction)]
+    assert len(opaque) == 1
+    context = dict(defaults, namespace="/leg/left", model="/data/soleus.yaml", demo="true")
+    opaque[0].function(context)
+    assert created["package"] == "myolattice" and created["executable"] == "myolattice"
+    assert created["namespace"].perform(context) == "/leg/left"
+    assert created["arguments"] == ["--demo"]
+    params = created["parameters"]
+    assert params[0].perform(context) == defaults["params_file"]
+    assert params[1] == {"model": "/data/soleus.yaml"}
