@@ -1,8 +1,8 @@
 """The launch files at least parse (Jazzy's `launch`/`launch_ros` are not on PyPI, so they are not run).
 
-Checked: the Python launch file compiles, defines generate_launch_description, and run against
-stand-ins of launch/launch_ros builds the documented node (namespace, params file, model, demo);
-with the documented arguments; the XML launch file is well-formed and declares
+Checked: the Python launch file compiles, defines generate_launch_description with the
+documented arguments, and, run against stand-ins of launch/launch_ros, builds the documented
+node (namespace, params file, model, demo); the XML launch file is well-formed and declares
 the same arguments and the node; the params file they use parses and targets
 every node name (`/**`).
 """
