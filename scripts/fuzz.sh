@@ -6,6 +6,13 @@
 #   scripts/fuzz.sh smoke                 build all targets, run each over its seeds once (-runs=0)
 #   scripts/fuzz.sh TARGET [SECONDS]      fuzz one target (default 60 s)
 #   scripts/fuzz.sh all [SECONDS]         fuzz every target in turn (default 60 s each)
+#   scripts/fuzz.sh million [TARGET...]   run each target (default: all) for 10^6 executions,
+#                                         one after the other, and print per target the
+#                                         executions, wall time, exec/s, corpus size and
+#                                         crashes (table also in fuzz/artifacts/million.md);
+#                                         inputs up to 4096 bytes (larger seeds, such as the
+#                                         10 KB soleus models, are truncated while fuzzing;
+#                                         the corpus replay test runs them whole)
 #
 # Needs the nightly toolchain (rustup toolchain install nightly) and a C++ compiler
 # (libfuzzer-sys builds libFuzzer). cargo-fuzz is not needed: this script passes
@@ -17,6 +24,11 @@
 #   FUZZ_SANITIZER     address (default) or none
 #   FUZZ_JOBS          parallel fuzzing jobs for one target (default 1)
 #   FUZZ_ARGS          extra libFuzzer arguments (e.g. "-max_len=8192")
+#   FUZZ_RUNS          executions per target for `million` (default 1000000)
+#
+# The checks the targets run live in fuzz/checks.rs; tests/fuzz_corpus.rs replays
+# fuzz/seeds/ and fuzz/regressions/ through them on stable (`cargo test`), which is
+# what CI runs. Put a minimized crash into fuzz/regressions/TARGET/ once it is fixed.
 #
 # Seeds (committed) are in fuzz/seeds/TARGET; inputs found while fuzzing go to
 # fuzz/corpus/TARGET and crashes to fuzz/artifacts/TARGET/ (both git-ignored;
@@ -71,6 +83,39 @@ run_target() {
   fi
 }
 
+# One target for FUZZ_RUNS executions; appends a row to $SUMMARY. Never stops the loop.
+million_target() {
+  local t="$1" runs="${FUZZ_RUNS:-1000000}"
+  local log="$FUZZ/artifacts/$t/million.log"
+  mkdir -p "$FUZZ/corpus/$t" "$FUZZ/artifacts/$t"
+  local before after start end rc=0
+  before="$(find "$FUZZ/artifacts/$t" -maxdepth 1 -type f \( -name 'crash-*' -o -name 'timeout-*' -o -name 'oom-*' -o -name 'leak-*' -o -name 'slow-unit-*' \) | wc -l)"
+  start="$(date +%s.%N)"
+  # shellcheck disable=SC2206
+  local extra=(${FUZZ_ARGS:-})
+  "$(binary "$t")" -artifact_prefix="$FUZZ/artifacts/$t/" -timeout=10 -rss_limit_mb=2048 \
+    -runs="$runs" -max_len=4096 -print_final_stats=1 "${extra[@]}" "$FUZZ/corpus/$t" "$FUZZ/seeds/$t" \
+    >"$log" 2>&1 || rc=$?
+  end="$(date +%s.%N)"
+  after="$(find "$FUZZ/artifacts/$t" -maxdepth 1 -type f \( -name 'crash-*' -o -name 'timeout-*' -o -name 'oom-*' -o -name 'leak-*' -o -name 'slow-unit-*' \) | wc -l)"
+  local execs corpus secs rate found
+  execs="$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)"
+  execs="${execs:-$(grep -o '^#[0-9]*' "$log" | tail -1 | tr -d '#')}"
+  # corpus entries libFuzzer holds at the end (seeds + what it kept), else the directory's files
+  corpus="$(grep -o 'corp: [0-9]*' "$log" | tail -1 | sed 's/corp: //')"
+  corpus="${corpus:-$(find "$FUZZ/corpus/$t" -type f | wc -l)}"
+  secs="$(awk -v a="$start" -v b="$end" 'BEGIN { printf "%.1f", b - a }')"
+  rate="$(awk -v n="${execs:-0}" -v s="$secs" 'BEGIN { printf "%.0f", (s > 0 ? n / s : 0) }')"
+  found=$((after - before))
+  if [[ $rc -ne 0 && $found -eq 0 ]]; then found="exit $rc"; fi
+  if [[ $rc -ne 0 || "$found" != 0 ]]; then FAILED=1; fi
+  printf '| %s | %s | %s | %s | %s | %s |\n' "$t" "${execs:-?}" "$secs" "$rate" "$corpus" "$found" | tee -a "$SUMMARY"
+  if [[ $rc -ne 0 ]]; then
+    echo "   $t failed (exit $rc): see $log" >&2
+    grep -m3 -E 'panicked|ERROR: libFuzzer|SUMMARY|Test unit written' "$log" >&2 || true
+  fi
+}
+
 cmd="${1:-smoke}"
 case "$cmd" in
   list)
@@ -82,6 +127,30 @@ case "$cmd" in
       echo "== $t (seed corpus)"
       run_target "$t" smoke
     done
+    ;;
+  million)
+    shift
+    if [[ $# -eq 0 ]]; then
+      set -- $(targets)
+    fi
+    build
+    mkdir -p "$FUZZ/artifacts"
+    SUMMARY="$FUZZ/artifacts/million.md"
+    {
+      echo "runs per target: ${FUZZ_RUNS:-1000000}; $(date -u +%Y-%m-%dT%H:%MZ); sanitizer $SANITIZER; $(nproc) cores"
+      echo
+      echo "| target | executions | seconds | exec/s | corpus entries | crashes |"
+      echo "|---|---:|---:|---:|---:|---:|"
+    } | tee "$SUMMARY"
+    FAILED=0
+    for t in "$@"; do
+      if ! targets | grep -qx "$t"; then
+        echo "unknown target '$t'" >&2
+        exit 2
+      fi
+      million_target "$t"
+    done
+    exit "$FAILED"
     ;;
   all)
     secs="${2:-60}"

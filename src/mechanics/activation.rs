@@ -27,6 +27,9 @@
 //! two sub-steps). Each sub-step's result is clamped between its start value
 //! and `e`: the scheme never overshoots, so it is stable for any `dt` (for very
 //! long steps, once `|e − a|` has provably decayed below 1e-17 the result is `e`). The result is always in `[min_activation, 1]`.
+//! One step takes at most 100 000 sub-steps, which only valid but absurd parameters reach
+//! (time constants far below a microsecond); rates that overflow to infinity relax `a` to `e`
+//! at once.
 //!
 //! # Bad input
 //! - Excitation is clamped to `[min_activation, 1]` before use, so the ODE's own
@@ -94,6 +97,11 @@ impl Default for ActivationDynamics {
 
 /// Sub-steps are sized so that `h · k_max` stays at or below this.
 const MAX_RATE_STEP: f64 = 0.5;
+
+/// Most RK4 sub-steps of one [`ActivationDynamics::step`] (reached only with time
+/// constants or `max_substep` far below a microsecond, or steps of many seconds):
+/// bounds the work, while the per-sub-step clamping keeps the result in range.
+const MAX_SUBSTEPS: usize = 100_000;
 
 impl ActivationDynamics {
     /// Checks the parameters (positive finite time constants and `b`,
@@ -182,7 +190,7 @@ impl ActivationDynamics {
         (0.5 / self.tau_activation).min(0.5 / self.tau_deactivation)
     }
 
-    /// Number of RK4 sub-steps [`Self::step`] uses for a step of `dt`.
+    /// Number of RK4 sub-steps [`Self::step`] uses for a step of `dt` (at most 100 000).
     #[inline]
     pub fn substeps(&self, dt: f64) -> usize {
         if !(dt > 0.0 && dt.is_finite()) {
@@ -195,7 +203,7 @@ impl ActivationDynamics {
             1.0
         };
         // 1e-9 slack: dt = max_substep must not become two sub-steps by rounding
-        (by_rate.max(by_length) - 1e-9).ceil().max(1.0) as usize
+        ((by_rate.max(by_length) - 1e-9).ceil().max(1.0) as usize).min(MAX_SUBSTEPS)
     }
 
     /// Advances activation `a` over `dt` seconds under excitation `e`; see the
@@ -239,8 +247,11 @@ impl ActivationDynamics {
             let k3 = rhs(a + 0.5 * h * k2);
             let k4 = rhs(a + h * k3);
             let next = a + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-            // never overshoot the target: the exact solution moves monotonically toward e
-            a = if e >= a {
+            // never overshoot the target: the exact solution moves monotonically toward e;
+            // NaN only comes from rates that overflow (τ near zero): relaxation is instant
+            a = if next.is_nan() {
+                e
+            } else if e >= a {
                 next.clamp(a, e)
             } else {
                 next.clamp(e, a)
@@ -469,5 +480,35 @@ mod tests {
             .to_string()
             .contains("min_activation"));
         assert!(ActivationDynamics::default().validate().is_ok());
+    }
+
+    #[test]
+    fn extreme_valid_parameters_neither_panic_nor_hang() {
+        // Found by fuzzing (fuzz/regressions/hill_activation/subnormal_tau): τa = 2e-311 is
+        // valid but 1/τa overflows, the rate became inf·0 = NaN and the next sub-step's clamp
+        // panicked. A tiny τa also asked for ~1e297 sub-steps (a hang).
+        let subnormal = ActivationDynamics {
+            tau_activation: 2.144908267499e-311,
+            tau_deactivation: 1.9992282399883562e37,
+            smoothing_b: 1.3205773689332566e-239,
+            min_activation: 1.35083400621e-312,
+            max_substep: 2.607508427837e-312,
+        };
+        assert!(subnormal.validate().is_ok());
+        assert_eq!(subnormal.substeps(1e-3), 100_000);
+        for (a, e, dt) in [(0.0, 0.0, 8e-323), (0.2, 0.9, 1e-3), (0.9, 0.0, 1e-2)] {
+            let out = subnormal.step(a, e, dt);
+            assert!(
+                out.is_finite() && (subnormal.min_activation..=1.0).contains(&out),
+                "step({a}, {e}, {dt}) = {out}"
+            );
+        }
+        let fast = ActivationDynamics {
+            tau_activation: 1e-300,
+            ..Default::default()
+        };
+        assert_eq!(fast.substeps(1e-3), 100_000);
+        let out = fast.step(0.1, 1.0, 1e-3);
+        assert!((0.1..=1.0).contains(&out), "{out}");
     }
 }

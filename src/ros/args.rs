@@ -533,16 +533,24 @@ pub fn node_key_matches(key: &str, fqn: &str) -> bool {
         .split('/')
         .filter(|s| !s.is_empty())
         .collect();
-    fn m(p: &[&str], t: &[&str]) -> bool {
-        match (p.first(), t.first()) {
-            (None, None) => true,
-            (Some(&"**"), _) => m(&p[1..], t) || (!t.is_empty() && m(p, &t[1..])),
-            (Some(&"*"), Some(_)) => m(&p[1..], &t[1..]),
-            (Some(a), Some(b)) if a == b => m(&p[1..], &t[1..]),
-            _ => false,
+    // next[j]: whether the pattern's tail after the current token matches toks[j..]; built
+    // from the last pattern token back, O(|pat|·|toks|) (plain backtracking is exponential
+    // in the number of `**`).
+    let n = toks.len();
+    let mut next = vec![false; n + 1];
+    next[n] = true;
+    for p in pat.iter().rev() {
+        let mut cur = vec![false; n + 1];
+        for j in (0..=n).rev() {
+            cur[j] = match *p {
+                "**" => next[j] || (j < n && cur[j + 1]),
+                "*" => j < n && next[j + 1],
+                lit => j < n && lit == toks[j] && next[j + 1],
+            };
         }
+        next = cur;
     }
-    m(&pat, &toks)
+    next[0]
 }
 
 /// Parses params-file text for the node `fqn` (`/ns/name`); `origin` names the file in errors.
@@ -858,6 +866,24 @@ myolattice:
         let e =
             parse_params_yaml("node: {ros__parameters: {a: null}}", "/node", origin).unwrap_err();
         assert!(e.to_string().contains("'a'"), "{e}");
+    }
+
+    #[test]
+    fn node_key_wildcards_are_linear() {
+        // Found while writing the fuzz checks (fuzz/regressions/ros_args/many_double_stars):
+        // 16 `**` against a 24-token namespace backtracked ~1e10 times (a hang).
+        let fqn = format!("/{}", vec!["a"; 24].join("/"));
+        let key = format!("/{}/x", vec!["**"; 16].join("/"));
+        assert!(!node_key_matches(&key, &fqn));
+        let key = format!("/{}/a", vec!["**"; 16].join("/"));
+        assert!(node_key_matches(&key, &fqn));
+        assert!(node_key_matches("/**/**", "/a"));
+        assert!(node_key_matches("/**", "/"));
+        assert!(!node_key_matches("/*", "/"));
+        assert!(node_key_matches("a/*/**/c", "/a/b/c"));
+        assert!(!node_key_matches("a/*/**/c", "/a/c"));
+        assert!(node_key_matches("/a/b", "a/b/"));
+        assert!(!node_key_matches("/a/b", "/a/b/c"));
     }
 
     #[test]

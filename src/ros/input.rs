@@ -600,9 +600,11 @@ mod tests {
         };
         let mut i = ActivationInput::new(vec!["g".into()], cfg);
         i.apply_values(0.0, &[], &[0.8]).unwrap();
+        assert_eq!(i.tick(0.0, 1e-3), &[0.8]);
         i.tick(1.0, 1e-3);
         assert!(i.is_stale());
         let before = i.output()[0];
+        assert!(before > 0.7 && before < 0.8, "{before}");
         for dt in [-1.0, -1e300, f64::NAN, f64::NEG_INFINITY] {
             assert_eq!(i.tick(1.0, dt), &[before], "dt = {dt}");
         }
@@ -615,7 +617,12 @@ mod tests {
             },
         );
         j.apply_values(0.0, &[], &[0.8]).unwrap();
-        assert_eq!(j.tick(1.0, f64::INFINITY), &[0.8], "inf / inf decays nothing");
+        j.tick(0.0, 1e-3);
+        assert_eq!(
+            j.tick(1.0, f64::INFINITY),
+            &[0.8],
+            "inf / inf decays nothing"
+        );
     }
 
     #[test]

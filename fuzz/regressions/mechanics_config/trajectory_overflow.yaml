@@ -1,0 +1,2 @@
+insertion:
+  trajectory: [[-1.0e308, -1.0e308], [1.0e308, 1.0e308]]
