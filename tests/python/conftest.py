@@ -159,9 +159,13 @@ class Spinner:
         while not self._stop:
             try:
                 self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: BLE001 - shutdown races
+            except Exception as e:  # noqa: BLE001 - shutdown races
                 if self._stop:
                     return
+                # A subscription destroyed by a test while spin_once waits on it raises
+                # InvalidHandle here; the executor is fine afterwards, so keep spinning.
+                if type(e).__name__ == "InvalidHandle":
+                    continue
                 raise
 
     def stop(self):

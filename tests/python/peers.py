@@ -54,6 +54,13 @@ def _ros_types():
 
     if domain is not None:
         os.environ["ROS_DOMAIN_ID"] = domain
+    # As in the test process: rclpy and the message packages ours depend on are loaded first
+    # (their own RPATHs find the venv's ROS libraries), then the generated libraries.
+    import rclpy  # noqa: F401
+    import builtin_interfaces.msg  # noqa: F401
+    import geometry_msgs.msg  # noqa: F401
+    import std_msgs.msg  # noqa: F401
+
     activate_install(INSTALL)
 
 
