@@ -105,7 +105,11 @@ pub fn model_yaml(data: &[u8]) {
         let yaml = model.to_yaml_string();
         let again = MuscleModel::from_yaml_str(&yaml, "roundtrip.yaml")
             .expect("a model's own YAML must parse");
-        assert_eq!(again.to_yaml_string(), yaml, "YAML round trip is not stable");
+        assert_eq!(
+            again.to_yaml_string(),
+            yaml,
+            "YAML round trip is not stable"
+        );
     }
 }
 
@@ -291,7 +295,11 @@ fn check_settings(overrides: &BTreeMap<String, ParamValue>) {
 
 fn check_identity(ra: &RosArgs, id: &NodeIdentity) {
     let fqn = id.fully_qualified();
-    assert!(id.namespace.starts_with('/'), "namespace {:?}", id.namespace);
+    assert!(
+        id.namespace.starts_with('/'),
+        "namespace {:?}",
+        id.namespace
+    );
     assert_eq!(
         expand_name("~", id).as_deref(),
         Ok(fqn.as_str()),

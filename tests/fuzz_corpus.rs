@@ -37,7 +37,10 @@ fn replay(kind: &str) -> usize {
             }
         }
     }
-    assert!(failures.is_empty(), "{kind}: checks failed on {failures:#?}");
+    assert!(
+        failures.is_empty(),
+        "{kind}: checks failed on {failures:#?}"
+    );
     count
 }
 

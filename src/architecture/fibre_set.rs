@@ -11,6 +11,10 @@ use nalgebra::Vector3;
 /// Distance below which two consecutive points of a fibre count as coincident (metres).
 pub const COINCIDENT_TOLERANCE: f64 = 1e-9;
 
+/// Largest coordinate magnitude accepted (metres): beyond it distances, lengths and volumes
+/// of the fit could overflow to infinity.
+pub const MAX_COORDINATE: f64 = 1e6;
+
 /// Region name given to rows of a file without a `region` column (or with an empty cell).
 pub const DEFAULT_REGION: &str = "default";
 
@@ -110,6 +114,18 @@ pub enum FibreSetError {
         field: &'static str,
         /// The text found.
         value: String,
+    },
+    /// A coordinate beyond [`MAX_COORDINATE`] (after unit conversion).
+    #[error("{file}: row {row}, field '{field}': coordinate {value} m is beyond ±1e6 m")]
+    TooLarge {
+        /// File name.
+        file: String,
+        /// Row (line) number.
+        row: u64,
+        /// Column name.
+        field: &'static str,
+        /// The coordinate (m).
+        value: f64,
     },
     /// Two rows carry the same (region, layer, fibre, point) indices.
     #[error("{file}: row {row}: duplicate index (region '{region}', layer {layer}, fibre {fibre}, point {point}) already given in row {first_row}")]
@@ -451,6 +467,14 @@ impl FibreSet {
                             value: p[c].to_string(),
                         });
                     }
+                    if let Some(c) = (0..3).find(|&c| p[c].abs() > MAX_COORDINATE) {
+                        return Err(FibreSetError::TooLarge {
+                            file: f(),
+                            row: fib.rows[i],
+                            field: ["x", "y", "z"][c],
+                            value: p[c],
+                        });
+                    }
                 }
                 for i in 1..fib.points.len() {
                     let d = (fib.points[i] - fib.points[i - 1]).norm();
@@ -573,5 +597,43 @@ fn csv_error(file: &str, e: &csv::Error, fallback_row: u64) -> FibreSetError {
         file: file.to_string(),
         row,
         message,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn huge_coordinates_are_rejected() {
+        // Found while writing the fuzz checks (fuzz/regressions/fibre_csv/huge_coordinates.csv):
+        // finite but huge coordinates passed, and the fibres' lengths were infinite.
+        let mut text = String::from("layer,fibre,point,x,y,z\n");
+        for l in 0..2 {
+            for f in 0..2 {
+                text += &format!("{l},{f},0,-1e300,{f},{l}\n{l},{f},1,1e300,{f},{l}\n");
+            }
+        }
+        let e = FibreSet::parse_csv(&text, "f.csv", LengthUnit::Metre).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                FibreSetError::TooLarge {
+                    row: 2,
+                    field: "x",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("beyond"), "{e}");
+        // 1000 km is still accepted; in millimetres the limit scales
+        let ok = text.replace("1e300", "1e6");
+        let sets = FibreSet::parse_csv(&ok, "f.csv", LengthUnit::Metre).unwrap();
+        let len = sets[0].layers[0].fibres[0].polyline_length();
+        assert_eq!(len, 2e6);
+        assert!(FibreSet::parse_csv(&ok, "f.csv", LengthUnit::Millimetre).is_ok());
+        let far = text.replace("1e300", "1e10");
+        assert!(FibreSet::parse_csv(&far, "f.csv", LengthUnit::Millimetre).is_err());
     }
 }

@@ -404,12 +404,21 @@ impl MechanicsConfig {
         let tr = &self.insertion.trajectory;
         match tr.len() {
             0 => 0.0,
-            _ if t <= tr[0][0] => tr[0][1],
+            // (NaN t: the first row, not an index underflow)
+            _ if !(t > tr[0][0]) => tr[0][1],
             _ if t >= tr[tr.len() - 1][0] => tr[tr.len() - 1][1],
             _ => {
                 let i = tr.partition_point(|r| r[0] <= t);
                 let (a, b) = (tr[i - 1], tr[i]);
-                a[1] + (b[1] - a[1]) * (t - a[0]) / (b[0] - a[0])
+                let x = a[1] + (b[1] - a[1]) * (t - a[0]) / (b[0] - a[0]);
+                if x.is_finite() {
+                    x
+                } else {
+                    // rows far apart overflowed a difference (inf·0 = NaN): interpolate with
+                    // halved differences, which cannot overflow
+                    let s = (0.5 * t - 0.5 * a[0]) / (0.5 * b[0] - 0.5 * a[0]);
+                    (a[1] * (1.0 - s) + b[1] * s).clamp(a[1].min(b[1]), a[1].max(b[1]))
+                }
             }
         }
     }
@@ -458,5 +467,20 @@ mod tests {
         c.insertion.trajectory = vec![[0.0, 0.0], [1.0, 0.01]];
         assert!((c.length_change_at(0.5) - 0.005).abs() < 1e-15);
         assert_eq!(c.length_change_at(2.0), 0.01);
+    }
+
+    #[test]
+    fn trajectory_spanning_the_f64_range_interpolates_finitely() {
+        // Found while writing the fuzz checks (fuzz/regressions/mechanics_config/
+        // trajectory_overflow.yaml): the differences of these valid rows overflowed and
+        // length_change_at(0) was NaN.
+        let text = "insertion:\n  trajectory: [[-1.0e308, -1.0e308], [1.0e308, 1.0e308]]\n";
+        let c = MechanicsConfig::from_yaml_str(text, "x").unwrap();
+        assert_eq!(c.length_change_at(0.0), 0.0);
+        assert!((c.length_change_at(-0.5e308) / -0.5e308 - 1.0).abs() < 1e-15);
+        for t in [1e307, f64::MAX, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            assert!(c.length_change_at(t).is_finite(), "t = {t}");
+        }
+        assert_eq!(c.length_change_at(f64::NAN), -1.0e308);
     }
 }
