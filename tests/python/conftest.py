@@ -39,6 +39,9 @@ INSTALL = WS / "install" / "myolattice"
 DOMAIN_ID = int(os.environ.get("MYOLATTICE_TEST_DOMAIN", random.Random(os.getpid()).randint(1, 200)))
 os.environ["ROS_DOMAIN_ID"] = str(DOMAIN_ID)
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+# The environment before any test imports a library that changes it (opensim's module sets
+# loader variables that break rclpy's bundled libraries in child processes).
+BASE_ENV = dict(os.environ)
 
 
 def interfaces_of_namespace() -> list[str]:

@@ -304,9 +304,19 @@ class PeerProcess:
         self.argv = [sys.executable, str(Path(__file__).resolve()), cmd, *[str(a) for a in args]]
         self._stderr = open(log_path, "wb") if log_path else subprocess.DEVNULL
         self.log_path = log_path
-        env = dict(env or os.environ)
+        if env is None:
+            from conftest import BASE_ENV
+
+            env = dict(BASE_ENV, ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", BASE_ENV.get("ROS_DOMAIN_ID", "0")))
+        env = dict(env)
         if "ROS_DOMAIN_ID" in env:  # the peer's conftest import must keep the test's domain
             env["MYOLATTICE_TEST_DOMAIN"] = env["ROS_DOMAIN_ID"]
+        # The venv's ROS libraries (librcl_action.so, …) for the peer's loader, as a sourced ROS
+        # setup would give; the loader reads LD_LIBRARY_PATH only at process start.
+        venv_lib = str(Path(sys.prefix) / "lib")
+        ld = env.get("LD_LIBRARY_PATH", "")
+        if venv_lib not in ld.split(os.pathsep):
+            env["LD_LIBRARY_PATH"] = os.pathsep.join([venv_lib] + ([ld] if ld else []))
         self.proc = subprocess.Popen(self.argv, stdout=subprocess.PIPE, stderr=self._stderr, text=True,
                                      env=env, cwd=ROOT)
         self.pid = self.proc.pid
