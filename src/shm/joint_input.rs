@@ -21,6 +21,8 @@
 //! publ.publish(&js).unwrap();
 //! let got = sub.latest().unwrap().unwrap();
 //! assert_eq!(got.joint(0), Some(("ankle", 0.1, -0.5)));
+//! drop((sub, publ));
+//! myolattice::shm::remove_iceoryx_files(&cfg).unwrap();
 //! ```
 
 use super::{ShmConfig, ShmError};
