@@ -8,8 +8,9 @@
 #   scripts/fuzz.sh all [SECONDS]         fuzz every target in turn (default 60 s each)
 #   scripts/fuzz.sh million [TARGET...]   run each target (default: all) for 10^6 executions,
 #                                         one after the other, and print per target the
-#                                         executions, wall time, exec/s, corpus size and
-#                                         crashes (table also in fuzz/artifacts/million.md);
+#                                         executions, wall time, exec/s, corpus size, slowest
+#                                         input, peak RSS and crashes (timeouts, OOMs count
+#                                         too; table also in fuzz/artifacts/million.md);
 #                                         inputs up to 4096 bytes (larger seeds, such as the
 #                                         10 KB soleus models, are truncated while fuzzing;
 #                                         the corpus replay test runs them whole)
@@ -98,8 +99,10 @@ million_target() {
     >"$log" 2>&1 || rc=$?
   end="$(date +%s.%N)"
   after="$(find "$FUZZ/artifacts/$t" -maxdepth 1 -type f \( -name 'crash-*' -o -name 'timeout-*' -o -name 'oom-*' -o -name 'leak-*' -o -name 'slow-unit-*' \) | wc -l)"
-  local execs corpus secs rate found
+  local execs corpus secs rate found slowest rss
   execs="$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)"
+  slowest="$(sed -n 's/^stat::slowest_unit_time_sec: *//p' "$log" | tail -1)"
+  rss="$(sed -n 's/^stat::peak_rss_mb: *//p' "$log" | tail -1)"
   execs="${execs:-$(grep -o '^#[0-9]*' "$log" | tail -1 | tr -d '#')}"
   # corpus entries libFuzzer holds at the end (seeds + what it kept), else the directory's files
   corpus="$(grep -o 'corp: [0-9]*' "$log" | tail -1 | sed 's/corp: //')"
@@ -109,7 +112,8 @@ million_target() {
   found=$((after - before))
   if [[ $rc -ne 0 && $found -eq 0 ]]; then found="exit $rc"; fi
   if [[ $rc -ne 0 || "$found" != 0 ]]; then FAILED=1; fi
-  printf '| %s | %s | %s | %s | %s | %s |\n' "$t" "${execs:-?}" "$secs" "$rate" "$corpus" "$found" | tee -a "$SUMMARY"
+  printf '| %s | %s | %s | %s | %s | %s | %s | %s |\n' "$t" "${execs:-?}" "$secs" "$rate" "$corpus" \
+    "${slowest:-?}" "${rss:-?}" "$found" | tee -a "$SUMMARY"
   if [[ $rc -ne 0 ]]; then
     echo "   $t failed (exit $rc): see $log" >&2
     grep -m3 -E 'panicked|ERROR: libFuzzer|SUMMARY|Test unit written' "$log" >&2 || true
@@ -139,8 +143,8 @@ case "$cmd" in
     {
       echo "runs per target: ${FUZZ_RUNS:-1000000}; $(date -u +%Y-%m-%dT%H:%MZ); sanitizer $SANITIZER; $(nproc) cores"
       echo
-      echo "| target | executions | seconds | exec/s | corpus entries | crashes |"
-      echo "|---|---:|---:|---:|---:|---:|"
+      echo "| target | executions | seconds | exec/s | corpus entries | slowest input (s) | peak RSS (MB) | crashes |"
+      echo "|---|---:|---:|---:|---:|---:|---:|---:|"
     } | tee "$SUMMARY"
     FAILED=0
     for t in "$@"; do
