@@ -68,12 +68,18 @@ fn toy_ankle_settles_at_the_static_equilibrium() {
     let e = 0.6;
     let (ta, tb) = (0.0, -0.15);
     let (fa, fb) = (hold(ta, e, 800), hold(tb, e, 800));
-    assert!(fb > fa && fa > 0.0, "tension rises as the ankle dorsiflexes: {fa} {fb}");
+    assert!(
+        fb > fa && fa > 0.0,
+        "tension rises as the ankle dorsiflexes: {fa} {fb}"
+    );
     let (mgl, theta_g) = (100.0, 0.3);
     let f_chord = |t: f64| fa + (fb - fa) * (t - ta) / (tb - ta);
     let g = |t: f64| R * f_chord(t) - mgl * (t + theta_g).sin();
     let (mut lo, mut hi) = (tb, ta);
-    assert!(g(lo) > 0.0 && g(hi) < 0.0, "the equilibrium lies inside the chord");
+    assert!(
+        g(lo) > 0.0 && g(hi) < 0.0,
+        "the equilibrium lies inside the chord"
+    );
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
         if g(mid) > 0.0 {
@@ -114,7 +120,10 @@ fn toy_ankle_settles_at_the_static_equilibrium() {
         (max - min).to_degrees()
     );
     // stable: no oscillation left
-    assert!((max - min).to_degrees() < 0.05, "still moving: {min} .. {max}");
+    assert!(
+        (max - min).to_degrees() < 0.05,
+        "still moving: {min} .. {max}"
+    );
     // the chord is exact at θ_a and θ_b; the force–angle curve bends a little in between
     assert!(
         (theta - predicted).abs() < 0.05 * predicted.abs(),

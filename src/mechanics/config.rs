@@ -295,8 +295,16 @@ impl MechanicsConfig {
         }
         at_most("tissue.youngs_modulus", self.tissue.youngs_modulus, 1e10)?;
         at_most("volume.bulk_modulus", self.volume.bulk_modulus, 1e12)?;
-        at_most("aponeurosis.youngs_modulus", self.aponeurosis.youngs_modulus, 1e11)?;
-        at_most("insertion.tendon_stiffness", self.insertion.tendon_stiffness, 1e9)?;
+        at_most(
+            "aponeurosis.youngs_modulus",
+            self.aponeurosis.youngs_modulus,
+            1e11,
+        )?;
+        at_most(
+            "insertion.tendon_stiffness",
+            self.insertion.tendon_stiffness,
+            1e9,
+        )?;
         at_most("specific_tension", self.specific_tension, 1e7)?;
         positive("tissue.youngs_modulus", self.tissue.youngs_modulus)?;
         non_negative("tissue.damping_time", self.tissue.damping_time)?;
@@ -456,7 +464,8 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(e.field, "joints[0].moment_arm[1]");
-        let e = MechanicsConfig::from_yaml_str("tissue:\n  youngs_modulus: 1.0e15\n", "x").unwrap_err();
+        let e =
+            MechanicsConfig::from_yaml_str("tissue:\n  youngs_modulus: 1.0e15\n", "x").unwrap_err();
         assert_eq!(e.field, "tissue.youngs_modulus");
         assert!(e.requirement.contains("implausible"), "{e}");
     }

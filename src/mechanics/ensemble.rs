@@ -118,7 +118,9 @@ impl MuscleEnsemble {
     pub fn new(muscles: Vec<Muscle>, threads: usize) -> Result<Self, StepperError> {
         let n = muscles.len().max(1);
         let threads = if threads == 0 {
-            std::thread::available_parallelism().map_or(1, |c| c.get()).min(n)
+            std::thread::available_parallelism()
+                .map_or(1, |c| c.get())
+                .min(n)
         } else {
             threads
         };

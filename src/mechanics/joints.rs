@@ -151,7 +151,10 @@ mod tests {
     #[test]
     fn rest_length_at_reference() {
         let c = JointCoupling::new(
-            vec![joint(vec![0.04, 0.01, -0.02], 0.3), joint(vec![-0.02], -0.1)],
+            vec![
+                joint(vec![0.04, 0.01, -0.02], 0.3),
+                joint(vec![-0.02], -0.1),
+            ],
             0.25,
         );
         assert!((c.length(&[0.3, -0.1]) - 0.25).abs() < 1e-15);

@@ -375,8 +375,13 @@ mod tests {
     #[test]
     fn rejects_and_keeps_previous() {
         let mut k = input();
-        k.apply_joint_state(0.0, &names(&["knee", "hip", "ankle"]), &[0.1, 9.0, 0.2], &[])
-            .unwrap();
+        k.apply_joint_state(
+            0.0,
+            &names(&["knee", "hip", "ankle"]),
+            &[0.1, 9.0, 0.2],
+            &[],
+        )
+        .unwrap();
         let l = k.tick(0.0).unwrap();
         assert!((l - (0.3 - 0.05 * 0.2 + 0.02 * 0.1)).abs() < 1e-15);
         assert!(k

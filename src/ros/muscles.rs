@@ -133,7 +133,10 @@ impl MusclesFile {
             return Err(err("muscles".into(), "lists no muscle".into()));
         }
         if raw.threads > 256 {
-            return Err(err("threads".into(), format!("{} is more than 256", raw.threads)));
+            return Err(err(
+                "threads".into(),
+                format!("{} is more than 256", raw.threads),
+            ));
         }
         let dir = path.parent().unwrap_or(Path::new("."));
         let resolve = |p: &str| -> PathBuf {

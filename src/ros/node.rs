@@ -1010,7 +1010,9 @@ impl Loop {
                 Ok(Some((js, _))) => {
                     for c in channels.iter_mut() {
                         if !c.kin.coupling().is_empty() {
-                            let _ = c.kin.apply_joint_state(now, &js.name, &js.position, &js.velocity);
+                            let _ =
+                                c.kin
+                                    .apply_joint_state(now, &js.name, &js.position, &js.velocity);
                         }
                     }
                 }
@@ -1182,7 +1184,12 @@ impl Loop {
         }
         if !state_is_finite(s.backend.state()) {
             c.stats.non_finite_states += 1;
-            self.fault(c, s, now, "non-finite muscle state, nothing published".into());
+            self.fault(
+                c,
+                s,
+                now,
+                "non-finite muscle state, nothing published".into(),
+            );
             return;
         }
         c.stats.consecutive_faults = 0;
@@ -1220,8 +1227,14 @@ impl Loop {
         if every(self.settings.state_rate) {
             c.msg_state.fill_from(state, stamp, frame);
             c.msg_wrench.fill_from(state, stamp, frame);
-            sent(P_STATE, c.outputs.state.publish(c.msg_state.clone()).is_ok());
-            sent(P_WRENCH, c.outputs.wrench.publish(c.msg_wrench.clone()).is_ok());
+            sent(
+                P_STATE,
+                c.outputs.state.publish(c.msg_state.clone()).is_ok(),
+            );
+            sent(
+                P_WRENCH,
+                c.outputs.wrench.publish(c.msg_wrench.clone()).is_ok(),
+            );
             if !c.torques.is_empty() {
                 let m = &mut c.msg_torques;
                 m.header.set(stamp, frame);
@@ -1236,7 +1249,10 @@ impl Loop {
         }
         if every(self.settings.fibre_rate) {
             c.msg_fibres.fill_from(state, stamp, frame);
-            sent(P_FIBRES, c.outputs.fibres.publish(c.msg_fibres.clone()).is_ok());
+            sent(
+                P_FIBRES,
+                c.outputs.fibres.publish(c.msg_fibres.clone()).is_ok(),
+            );
         }
         if every(self.settings.lattice_rate) {
             c.msg_lattice.fill_from(state, stamp, frame);
@@ -1275,7 +1291,12 @@ impl Loop {
         }
     }
 
-    fn publish_diagnostics(&mut self, channels: &mut [Channel], slots: &[Slot], inputs: &NodeInputs) {
+    fn publish_diagnostics(
+        &mut self,
+        channels: &mut [Channel],
+        slots: &[Slot],
+        inputs: &NodeInputs,
+    ) {
         let st = self.stats;
         let recent_skips = st.skipped_steps > self.last_stats.skipped_steps;
         let mut status = Vec::with_capacity(channels.len());
@@ -1374,7 +1395,10 @@ impl Loop {
                 KeyValue::new("use_sim_time", self.settings.use_sim_time),
             ];
             for (name, t) in c.msg_torques.name.iter().zip(&c.torques) {
-                values.push(KeyValue::new(format!("torque_{name}_Nm"), format!("{t:.4}")));
+                values.push(KeyValue::new(
+                    format!("torque_{name}_Nm"),
+                    format!("{t:.4}"),
+                ));
             }
             status.push(DiagnosticStatus {
                 level,

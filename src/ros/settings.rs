@@ -288,8 +288,12 @@ pub fn check(name: &str, value: &ParamValue) -> Result<ParamValue, String> {
             ParamValue::Double(x),
         ) => positive(*x, false)?,
         (
-            "marker_rate" | "input_timeout" | "stale_decay_time" | "warn_interval"
-            | "kinematics_timeout" | "kinematics_max_extrapolation",
+            "marker_rate"
+            | "input_timeout"
+            | "stale_decay_time"
+            | "warn_interval"
+            | "kinematics_timeout"
+            | "kinematics_max_extrapolation",
             ParamValue::Double(x),
         ) => positive(*x, true)?,
         ("demo_max", ParamValue::Double(x)) if !(0.0..=1.0).contains(x) => {

@@ -135,7 +135,10 @@ impl ShmJointState {
     /// What is wrong.
     pub fn check(&self) -> Result<(), String> {
         if self.magic != JOINT_MAGIC {
-            return Err(format!("magic {:#018x}, expected {JOINT_MAGIC:#018x}", self.magic));
+            return Err(format!(
+                "magic {:#018x}, expected {JOINT_MAGIC:#018x}",
+                self.magic
+            ));
         }
         if self.count as usize > MAX_SHM_JOINTS {
             return Err(format!("count {} > {MAX_SHM_JOINTS}", self.count));
@@ -149,8 +152,10 @@ type Svc = iceoryx2::service::ipc_threadsafe::Service;
 fn open_service(
     node: &Node<Svc>,
     config: &ShmConfig,
-) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, ShmJointState, ()>, ShmError>
-{
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, ShmJointState, ()>,
+    ShmError,
+> {
     let name = config.iceoryx_service_name()?;
     node.service_builder(&name)
         .publish_subscribe::<ShmJointState>()
@@ -171,7 +176,8 @@ fn open_service(
 /// Writes [`ShmJointState`] samples (a controller or a joint simulator).
 pub struct ShmJointPublisher {
     publisher: iceoryx2::port::publisher::Publisher<Svc, ShmJointState, ()>,
-    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, ShmJointState, ()>,
+    _service:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, ShmJointState, ()>,
     _node: Node<Svc>,
     sequence: u64,
 }
@@ -210,13 +216,11 @@ impl ShmJointPublisher {
         let mut s = *state;
         s.magic = JOINT_MAGIC;
         s.sequence = self.sequence;
-        self.publisher
-            .send_copy(s)
-            .map_err(|e| ShmError::Iceoryx {
-                service: String::new(),
-                operation: "send joint state",
-                reason: format!("{e:?}"),
-            })?;
+        self.publisher.send_copy(s).map_err(|e| ShmError::Iceoryx {
+            service: String::new(),
+            operation: "send joint state",
+            reason: format!("{e:?}"),
+        })?;
         self.sequence += 1;
         Ok(s.sequence)
     }
@@ -225,7 +229,8 @@ impl ShmJointPublisher {
 /// Reads [`ShmJointState`] samples (the node).
 pub struct ShmJointSubscriber {
     subscriber: iceoryx2::port::subscriber::Subscriber<Svc, ShmJointState, ()>,
-    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, ShmJointState, ()>,
+    _service:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, ShmJointState, ()>,
     _node: Node<Svc>,
     service_name: String,
 }
