@@ -62,6 +62,22 @@ impl Stepper {
         Ok(Self { pool, threads })
     }
 
+    /// A stepper for `items` items: `threads` threads, or with 0 one per available core but
+    /// no more than there are items.
+    ///
+    /// # Failures
+    /// [`StepperError`] when the operating system refuses the threads.
+    pub fn for_items(threads: usize, items: usize) -> Result<Self, StepperError> {
+        match threads {
+            0 => Self::new(
+                std::thread::available_parallelism()
+                    .map_or(1, |c| c.get())
+                    .min(items.max(1)),
+            ),
+            t => Self::new(t),
+        }
+    }
+
     /// Number of threads.
     pub fn threads(&self) -> usize {
         self.threads
@@ -116,14 +132,7 @@ impl MuscleEnsemble {
     /// # Failures
     /// [`StepperError`] when the threads cannot be started.
     pub fn new(muscles: Vec<Muscle>, threads: usize) -> Result<Self, StepperError> {
-        let n = muscles.len().max(1);
-        let threads = if threads == 0 {
-            std::thread::available_parallelism()
-                .map_or(1, |c| c.get())
-                .min(n)
-        } else {
-            threads
-        };
+        let stepper = Stepper::for_items(threads, muscles.len())?;
         Ok(Self {
             failures: vec![None; muscles.len()],
             slots: muscles
@@ -133,7 +142,7 @@ impl MuscleEnsemble {
                     failure: None,
                 })
                 .collect(),
-            stepper: Stepper::new(threads)?,
+            stepper,
         })
     }
 

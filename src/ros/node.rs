@@ -462,15 +462,9 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             )));
         }
     }
-    let threads = if threads == 0 {
-        std::thread::available_parallelism()
-            .map_or(1, |n| n.get())
-            .min(slots.len())
-    } else {
-        threads.min(slots.len())
-    };
-    let stepper =
-        crate::mechanics::Stepper::new(threads).map_err(|e| NodeError::Parameter(e.to_string()))?;
+    // an explicit thread count is capped at the muscle count too
+    let stepper = crate::mechanics::Stepper::for_items(threads.min(slots.len()), slots.len())
+        .map_err(|e| NodeError::Parameter(e.to_string()))?;
 
     // --- DDS ---
     let disc = discovery_from_env(|k| std::env::var(k).ok())?;
