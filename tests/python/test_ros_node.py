@@ -344,13 +344,24 @@ def test_reset_service(running, rclpy_node):
     wait_until(lambda: [s for s in c["state"].msgs()[-10:] if s.mean_activation > 0.5], 5, "activated", proc=p)
     cl = n.create_client(Reset, f"{NS}/soleus/reset")
     try:
-        t = time.monotonic()
+        before = len(c["state"].msgs())
         r = _call(n, cl, Reset.Request(clear_excitation=True))
         assert r.success and "reset" in r.message
-        after = wait_until(lambda: c["state"].since(t + 0.05), 5, "states after reset", proc=p)
-        assert min(s.step for s in after) < 1000
+
+        # The reset shows on the wire as the step counter starting again. Finding it by
+        # step, not by receive time, keeps the test independent of how far this
+        # process's executor lags behind the node's 1 kHz stream under load.
+        def after_restart():
+            ms = c["state"].msgs()
+            for i in range(max(before, 1), len(ms)):
+                if ms[i].step < ms[i - 1].step:
+                    return ms[i:] if len(ms) - i >= 20 else None
+            return None
+
+        after = wait_until(after_restart, 5, "states after the step counter restarted", proc=p)
+        assert after[0].step < 1000, after[0].step
+        assert after[0].mean_activation < 0.5, after[0]
         assert after[-1].mean_excitation == 0.0
-        assert after[0].mean_activation < 0.5
     finally:
         n.destroy_client(cl)
 
