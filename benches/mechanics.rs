@@ -20,6 +20,19 @@ fn soleus(c: &mut Criterion) {
             m.step().unwrap();
         })
     });
+    // the same without the cells' local volume term: what that term costs per step
+    let mut cfg = MechanicsConfig::default();
+    cfg.tissue.bulk_modulus = 0.0;
+    let mut m = Muscle::new(&MuscleModel::bundled_soleus(), &cfg).unwrap();
+    m.set_excitation(1.0);
+    for _ in 0..300 {
+        m.step().unwrap();
+    }
+    g.bench_function("soleus_step_1ms_full_activation_no_cell_volume", |b| {
+        b.iter(|| {
+            m.step().unwrap();
+        })
+    });
     g.finish();
 }
 

@@ -17,6 +17,7 @@ activation:                   # De Groote first-order activation dynamics
 tissue:                       # viscoelastic connective-tissue links between spatial points
   youngs_modulus: 1000000.0   # (Pa); each of the six link families stores 1/2 E eps^2 V0 under uniform strain
   damping_time: 0.005         # (s): link damping c = k * this
+  bulk_modulus: 10000000.0    # local bulk modulus (Pa) of every lattice cell: keeps each cell's volume; 0 = off
 volume:                       # volume preservation F = -k (V - V0) grad V, k = bulk_modulus / V0 (Eq. 5)
   enabled: true
   bulk_modulus: 1.0e9         # (Pa)
@@ -28,7 +29,7 @@ aponeurosis:                  # elastic sheet on the model's aponeurosis faces (
 insertion:                    # boundary condition at the insertion's tendon edge
   mode: isometric             # isometric | prescribed | tendon
   tendon_edge: W1             # edge of the insertion face where the tendon leaves (W1 = distal for the bundled soleus)
-  tendon_stiffness: 200000.0  # (N/m), tendon mode
+  tendon_stiffness: 200000.0  # (N/m), tendon mode; the tendon pulls but never pushes (slack when shortened)
   fixed_faces: []             # faces held fixed with the origin face (e.g. [W0] to pin a proximal end to bone)
   trajectory: []              # [[time s, muscle-tendon length change m], ...], linear; prescribed and tendon modes
 groups: []                    # excitation groups by (v, w) ranges; empty = one group named after the region

@@ -55,7 +55,7 @@ fn hold(theta: f64, e: f64, steps: usize) -> f64 {
 ///
 /// θ is plantarflexion; gravity alone would hang the foot at θ = −θ_g (dorsiflexed), so the
 /// soleus holds it against a dorsiflexing load and settles lengthened (the regime of a
-/// plantarflexor holding a body; see docs/kinematics.md for the shortening limitation).
+/// plantarflexor holding a body).
 ///
 /// Hand calculation. The muscle is characterised open loop: the tension F_a, F_b after holding
 /// θ_a = 0 and θ_b = −0.15 rad at the test's excitation. Between them F(θ) is taken as the
@@ -129,4 +129,78 @@ fn toy_ankle_settles_at_the_static_equilibrium() {
         (theta - predicted).abs() < 0.05 * predicted.abs(),
         "settled at {theta} rad, statics predict {predicted} rad"
     );
+}
+
+/// Mean fibre length (m) of the current state.
+fn mean_fibre_length(m: &Muscle) -> f64 {
+    let f = &m.state().fibres;
+    f.iter().map(|f| f.length).sum::<f64>() / f.len() as f64
+}
+
+/// Plantarflexing the ankle shortens the muscle–tendon unit. At full activation the fibres
+/// shorten with it, the tendon stays taut while they can follow, and once the unit is shorter
+/// than the muscle can pull itself, the tendon goes slack: no tension, never a push. The
+/// cells' local volume stiffness keeps the thin distal tip from folding on the way.
+#[test]
+fn concentric_contraction_shortens_the_fibres_and_a_slack_tendon_never_pushes() {
+    let mut m = soleus(InsertionMode::Tendon);
+    let rest_fibre = mean_fibre_length(&m);
+    let rest_mtl = m.rest_muscle_tendon_length();
+    m.set_excitation(1.0);
+    let steps = 1300;
+    let mut taut_steps = 0;
+    for i in 1..=steps {
+        // 0.2 rad/s for 1 s (1 cm of shortening at r = 5 cm), then hold
+        let theta = 0.2 * (i.min(1000) as f64 / 1000.0);
+        m.set_joint_angles(&[theta]);
+        if let Err(err) = m.step() {
+            panic!("step {i}: {err} at θ {theta} rad");
+        }
+        let t = m.tension();
+        assert!(t >= 0.0, "step {i}: tension {t} N: the tendon pushed");
+        if t > 0.0 {
+            taut_steps += 1;
+        }
+    }
+    let target = rest_mtl - R * 0.2;
+    let s = m.state();
+    eprintln!(
+        "concentric: fibres {:.2} → {:.2} mm, MTL {:.2} mm (tendon target {:.2} mm), taut for {taut_steps} steps",
+        rest_fibre * 1e3,
+        mean_fibre_length(&m) * 1e3,
+        s.muscle_tendon_length * 1e3,
+        target * 1e3
+    );
+    assert!(
+        mean_fibre_length(&m) < 0.9 * rest_fibre,
+        "the fibres shortened"
+    );
+    assert!(
+        taut_steps > 100,
+        "the tendon carried load while the fibres shortened"
+    );
+    // the muscle could not follow the last millimetres: the tendon is slack and pulls nothing
+    assert!(s.muscle_tendon_length > target);
+    assert_eq!(m.tension(), 0.0);
+}
+
+/// A passive muscle cannot be pushed by its tendon: shortening the unit by 2 cm leaves the
+/// lattice near its rest length, and the tendon slack.
+#[test]
+fn passive_shortening_leaves_the_muscle_at_rest_length() {
+    let mut m = soleus(InsertionMode::Tendon);
+    let rest_mtl = m.rest_muscle_tendon_length();
+    for i in 1..=500 {
+        m.set_joint_angles(&[0.4 * (i.min(250) as f64 / 250.0)]);
+        m.step().unwrap();
+        assert!(m.tension() >= 0.0);
+    }
+    // 0.4 rad × 5 cm = 2 cm imposed; the muscle (at its 1 % floor activation) takes up
+    // a fraction of a millimetre of it by itself
+    let (l, imposed) = (m.state().muscle_tendon_length, R * 0.4);
+    assert!(
+        (rest_mtl - l).abs() < 0.05 * imposed,
+        "MTL {l} m, rest {rest_mtl} m: the tendon pushed the muscle"
+    );
+    assert_eq!(m.tension(), 0.0);
 }

@@ -30,6 +30,10 @@ pub struct TissueConfig {
     pub youngs_modulus: f64,
     /// Viscous time constant of the links (s): damping c = k · this.
     pub damping_time: f64,
+    /// Local bulk modulus (Pa) of each lattice cell: every cell corner stores
+    /// ½ K (V₀/8)(J − 1)², J its volume ratio, so no cell can collapse or fold while another
+    /// bulges (the global volume term alone allows that). 0 = off.
+    pub bulk_modulus: f64,
 }
 
 impl Default for TissueConfig {
@@ -37,6 +41,7 @@ impl Default for TissueConfig {
         Self {
             youngs_modulus: 1e6,
             damping_time: 5e-3,
+            bulk_modulus: 1e7,
         }
     }
 }
@@ -93,7 +98,9 @@ pub enum InsertionMode {
     Isometric,
     /// Moved along the line of action to follow a muscle–tendon length trajectory.
     Prescribed,
-    /// Pulled by a linear tendon spring whose far end follows the muscle–tendon length.
+    /// Pulled by a linear tendon spring whose far end follows the muscle–tendon length. The
+    /// tendon resists stretch, never compression: shortened beyond what the muscle can follow,
+    /// it goes slack (the edge stays guided sideways).
     Tendon,
 }
 
@@ -295,6 +302,7 @@ impl MechanicsConfig {
         }
         at_most("tissue.youngs_modulus", self.tissue.youngs_modulus, 1e10)?;
         at_most("volume.bulk_modulus", self.volume.bulk_modulus, 1e12)?;
+        at_most("tissue.bulk_modulus", self.tissue.bulk_modulus, 1e12)?;
         at_most(
             "aponeurosis.youngs_modulus",
             self.aponeurosis.youngs_modulus,
@@ -308,6 +316,7 @@ impl MechanicsConfig {
         at_most("specific_tension", self.specific_tension, 1e7)?;
         positive("tissue.youngs_modulus", self.tissue.youngs_modulus)?;
         non_negative("tissue.damping_time", self.tissue.damping_time)?;
+        non_negative("tissue.bulk_modulus", self.tissue.bulk_modulus)?;
         positive("volume.bulk_modulus", self.volume.bulk_modulus)?;
         positive(
             "aponeurosis.youngs_modulus",
@@ -468,6 +477,14 @@ mod tests {
             MechanicsConfig::from_yaml_str("tissue:\n  youngs_modulus: 1.0e15\n", "x").unwrap_err();
         assert_eq!(e.field, "tissue.youngs_modulus");
         assert!(e.requirement.contains("implausible"), "{e}");
+        for bad in ["-1.0", "1.0e13", ".nan"] {
+            let e =
+                MechanicsConfig::from_yaml_str(&format!("tissue:\n  bulk_modulus: {bad}\n"), "x")
+                    .unwrap_err();
+            assert_eq!(e.field, "tissue.bulk_modulus", "{bad}");
+        }
+        let off = MechanicsConfig::from_yaml_str("tissue:\n  bulk_modulus: 0.0\n", "x").unwrap();
+        assert_eq!(off.tissue.bulk_modulus, 0.0);
     }
 
     #[test]

@@ -47,6 +47,12 @@ type V3 = Vector3<f64>;
 
 /// Factor by which the frozen Jacobian over-bounds each link's and fibre's axial stiffness.
 const STIFFNESS_BOUND: f64 = 3.0;
+/// Factor on the cells' volume-stiffness bound in the implicit matrix. The linearly implicit
+/// step is stable when the bound exceeds half the true stiffness in every mode; the Laplacian
+/// bound is tight in the volumetric direction, so 1 leaves a margin of 2 (measured stable up
+/// to `tissue.bulk_modulus` = 1e12 Pa). Larger factors over-damp the isochoric motion the
+/// cells must make when the fibres shorten: 3 slowed the isometric force rise by a third.
+const CELL_VOLUME_BOUND: f64 = 1.0;
 
 /// Errors building or driving a [`Muscle`].
 #[derive(Debug, Error)]
@@ -116,6 +122,47 @@ struct Link {
     rest: f64,
     k: f64,
     c: f64,
+}
+
+/// One lattice cell for the local volume term: its eight points in corner order
+/// c = di + 2 dj + 4 dk, and the rest triple product of each corner (made positive by the
+/// corner's parity sign).
+#[derive(Debug, Clone, Copy)]
+struct Cell {
+    points: [usize; 8],
+    rest_det: [f64; 8],
+    /// sign / rest_det of each corner (a multiply in the hot loop, not a divide)
+    sign_over_det: [f64; 8],
+}
+
+impl Cell {
+    /// Adds this cell's forces −∂E/∂x to `force` and returns its energy
+    /// E = Σ_corners ½ kc det₀ (J − 1)², J = det / det₀ of the corner's triple product of the
+    /// edges to its u, v and w neighbours (c^1, c^2, c^4).
+    #[inline]
+    fn add_forces(&self, kc: f64, x: &[V3], force: &mut [V3]) -> f64 {
+        let p: [V3; 8] = self.points.map(|i| x[i]);
+        let mut f = [V3::zeros(); 8];
+        let mut energy = 0.0;
+        for c in 0..8 {
+            let (a, b, d) = (p[c ^ 1] - p[c], p[c ^ 2] - p[c], p[c ^ 4] - p[c]);
+            let g = [b.cross(&d), d.cross(&a), a.cross(&b)];
+            let strain = a.dot(&g[0]) * self.sign_over_det[c] - 1.0;
+            // −∂/∂x of ½ kc det₀ (J − 1)²: −kc (J − 1) sign ∂det/∂x
+            let s = -kc * strain * self.sign_over_det[c] * self.rest_det[c];
+            let (fa, fb, fd) = (g[0] * s, g[1] * s, g[2] * s);
+            f[c ^ 1] += fa;
+            f[c ^ 2] += fb;
+            f[c ^ 4] += fd;
+            f[c] -= fa + fb + fd;
+            energy += self.rest_det[c] * strain * strain;
+        }
+        energy *= 0.5 * kc;
+        for (i, fi) in self.points.iter().zip(&f) {
+            force[*i] += fi;
+        }
+        energy
+    }
 }
 
 /// A pair coupled in the implicit matrix: stiffness bound `kw`, damping bound `cw`.
@@ -188,6 +235,7 @@ pub struct Muscle {
     driven: Vec<usize>,
     origin_points: Vec<usize>,
     links: Vec<Link>,
+    cells: Vec<Cell>,
     couplings: Vec<Coupling>,
     fibres: Vec<Fibre>,
     system: BandedCholesky,
@@ -701,6 +749,83 @@ impl Muscle {
                 });
             }
         }
+        // local volume: the eight corner triple products of every cell (see TissueConfig::bulk_modulus)
+        let mut cells = Vec::new();
+        let kc = config.tissue.bulk_modulus / 8.0;
+        if kc > 0.0 {
+            let mut pair_index: std::collections::HashMap<(usize, usize), usize> = couplings
+                .iter()
+                .enumerate()
+                .map(|(n, c)| ((c.a.min(c.b), c.a.max(c.b)), n))
+                .collect();
+            for k in 0..nw - 1 {
+                for j in 0..nv - 1 {
+                    for i in 0..nu - 1 {
+                        let points: [usize; 8] = std::array::from_fn(|c| {
+                            idx(i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1))
+                        });
+                        let mut rest_det = [0.0; 8];
+                        for c in 0..8 {
+                            let sign = if (c as u32).count_ones() % 2 == 0 {
+                                1.0
+                            } else {
+                                -1.0
+                            };
+                            let o = rest_x[points[c]];
+                            let [a, b, d] = [1, 2, 4].map(|e| rest_x[points[c ^ e]] - o);
+                            rest_det[c] = sign * a.dot(&b.cross(&d));
+                            if !(rest_det[c] > 0.0) {
+                                // a strongly curved but valid solid can have a re-entrant corner
+                                // in its sampling lattice; J means nothing there, so that corner
+                                // is left out (its force and energy are 0)
+                                rest_det[c] = 0.0;
+                                continue;
+                            }
+                            // Gauss–Newton Hessian (kc/det0) g gᵀ with Σg = 0 is bounded by
+                            // (Σ|g|²/4) times the unit Laplacian of the corner's four points.
+                            let g = [b.cross(&d), d.cross(&a), a.cross(&b)];
+                            let g_sum = g[0] + g[1] + g[2];
+                            let g2 = g.iter().map(|v| v.norm_squared()).sum::<f64>()
+                                + g_sum.norm_squared();
+                            let weight = CELL_VOLUME_BOUND * kc / rest_det[c] * g2 / 4.0;
+                            let pts = [c, c ^ 1, c ^ 2, c ^ 4].map(|q| points[q]);
+                            for x in 0..4 {
+                                for y in x + 1..4 {
+                                    let key = (pts[x].min(pts[y]), pts[x].max(pts[y]));
+                                    let n = *pair_index.entry(key).or_insert_with(|| {
+                                        couplings.push(Coupling {
+                                            a: key.0,
+                                            b: key.1,
+                                            kw: 0.0,
+                                            cw: 0.0,
+                                        });
+                                        couplings.len() - 1
+                                    });
+                                    couplings[n].kw += weight;
+                                }
+                            }
+                        }
+                        let sign_over_det = std::array::from_fn(|c| {
+                            let sign = if (c as u32).count_ones() % 2 == 0 {
+                                1.0
+                            } else {
+                                -1.0
+                            };
+                            if rest_det[c] > 0.0 {
+                                sign / rest_det[c]
+                            } else {
+                                0.0
+                            }
+                        });
+                        cells.push(Cell {
+                            points,
+                            rest_det,
+                            sign_over_det,
+                        });
+                    }
+                }
+            }
+        }
         let tendon_k = if config.insertion.mode == InsertionMode::Tendon {
             config.insertion.tendon_stiffness / driven.len() as f64
         } else {
@@ -777,6 +902,7 @@ impl Muscle {
             driven,
             origin_points,
             links,
+            cells,
             couplings,
             fibres,
             system,
@@ -959,9 +1085,17 @@ impl Muscle {
     }
 
     /// Tendon tension (N): the insertion force along the line of action, positive when the
-    /// muscle pulls the insertion towards its origin.
+    /// muscle pulls the insertion towards its origin. Never negative in tendon mode (a slack
+    /// tendon carries 0); in isometric and prescribed modes the kinematic drive can push.
     pub fn tension(&self) -> f64 {
-        -self.state.force.dot(&self.line_of_action)
+        let t = -self.state.force.dot(&self.line_of_action);
+        if self.tendon_k > 0.0 {
+            // a tendon only pulls (Σ k·max(stretch, 0) ≥ 0); below 0 is rounding of the
+            // sideways parts, and max also turns a slack tendon's −0 into 0
+            t.max(0.0)
+        } else {
+            t
+        }
     }
 
     /// Joint torques τⱼ = rⱼ(θⱼ)·tension (N·m) at `angles` into `out` (one per joint).
@@ -1239,6 +1373,10 @@ impl Muscle {
             self.base_force[l.b] -= e * t;
             energy += 0.5 * l.k * stretch * stretch;
         }
+        let kc = self.config.tissue.bulk_modulus / 8.0;
+        for cell in &self.cells {
+            energy += cell.add_forces(kc, &self.x, &mut self.base_force);
+        }
         if self.config.volume.enabled {
             let dv = self.volume - self.rest_volume;
             let s = -self.volume_stiffness * dv;
@@ -1250,7 +1388,8 @@ impl Muscle {
         if self.tendon_k > 0.0 {
             let anchor = self.line_of_action * self.target_offset(self.time);
             for &p in &self.driven {
-                let d = self.x[p] - (self.rest_x[p] + anchor);
+                let d =
+                    tendon_extension(self.x[p] - (self.rest_x[p] + anchor), self.line_of_action);
                 self.base_force[p] -= d * self.tendon_k;
                 energy += 0.5 * self.tendon_k * d.norm_squared();
             }
@@ -1299,7 +1438,10 @@ impl Muscle {
         s.force = if self.tendon_k > 0.0 {
             self.driven
                 .iter()
-                .map(|&p| (self.x[p] - self.rest_x[p] - anchor) * self.tendon_k)
+                .map(|&p| {
+                    tendon_extension(self.x[p] - self.rest_x[p] - anchor, self.line_of_action)
+                        * self.tendon_k
+                })
                 .sum()
         } else {
             self.driven.iter().map(|&p| self.total_force[p]).sum()
@@ -1335,6 +1477,14 @@ impl Muscle {
                 .asin();
         }
     }
+}
+
+/// The part of a tendon point's offset `d` from its slack position that the tendon resists:
+/// all of it sideways (the tendon edge is guided), but along the line of action `e` only when
+/// the tendon is stretched (the point proximal of its slack position). A tendon can pull on
+/// the muscle, never push it.
+fn tendon_extension(d: V3, e: V3) -> V3 {
+    d - e * d.dot(&e).max(0.0)
 }
 
 /// Arc length and its rate of one fibre from its spatial points and velocities;
@@ -1458,5 +1608,101 @@ mod tests {
         assert!(m.set_group_excitation("nope", 1.0).is_err());
         m.set_group_excitation("lateral", f64::NAN).unwrap();
         assert_eq!(m.excitations()[1], 0.0);
+    }
+
+    /// A cube cell of 1 cm, its points displaced by `shift`.
+    fn cube_cell(shift: &[V3; 8]) -> (Cell, Vec<V3>) {
+        let at =
+            |c: usize| V3::new((c & 1) as f64, ((c >> 1) & 1) as f64, ((c >> 2) & 1) as f64) * 0.01;
+        let x: Vec<V3> = (0..8).map(|c| at(c) + shift[c]).collect();
+        // the rest triple product of every corner of a cube is its volume
+        let sign_over_det = std::array::from_fn(|c| {
+            if (c as u32).count_ones() % 2 == 0 {
+                1e6
+            } else {
+                -1e6
+            }
+        });
+        (
+            Cell {
+                points: std::array::from_fn(|c| c),
+                rest_det: [1e-6; 8],
+                sign_over_det,
+            },
+            x,
+        )
+    }
+
+    fn cell_energy_and_forces(cell: &Cell, kc: f64, x: &[V3]) -> (f64, Vec<V3>) {
+        let mut f = vec![V3::zeros(); x.len()];
+        let e = cell.add_forces(kc, x, &mut f);
+        (e, f)
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        #[test]
+        fn cell_forces_are_minus_the_energy_gradient(
+            d in proptest::collection::vec(-2e-3f64..2e-3, 24),
+            point in 0usize..8,
+            comp in 0usize..3,
+        ) {
+            let shift: [V3; 8] = std::array::from_fn(|c| V3::new(d[3 * c], d[3 * c + 1], d[3 * c + 2]));
+            let (cell, x) = cube_cell(&shift);
+            let kc = 1e7 / 8.0;
+            let (_, f) = cell_energy_and_forces(&cell, kc, &x);
+            let h = 1e-8;
+            let mut xp = x.clone();
+            xp[point][comp] += h;
+            let mut xm = x.clone();
+            xm[point][comp] -= h;
+            let fd = -(cell_energy_and_forces(&cell, kc, &xp).0 - cell_energy_and_forces(&cell, kc, &xm).0) / (2.0 * h);
+            let scale = f.iter().map(|v| v.norm()).fold(1e-6, f64::max);
+            proptest::prop_assert!((f[point][comp] - fd).abs() < 1e-6 * scale,
+                "force {} vs finite difference {}", f[point][comp], fd);
+            // internal forces: no net force
+            proptest::prop_assert!(f.iter().sum::<V3>().norm() < 1e-9 * scale);
+        }
+
+        #[test]
+        fn cell_energy_is_zero_under_rigid_motion(a in -3.0f64..3.0, b in -1.5f64..1.5, c in -3.0f64..3.0) {
+            let (cell, x) = cube_cell(&[V3::zeros(); 8]);
+            let r = nalgebra::Rotation3::from_euler_angles(a, b, c);
+            let moved: Vec<V3> = x.iter().map(|p| r * p + V3::new(0.3, -0.1, 2.0)).collect();
+            let (e, f) = cell_energy_and_forces(&cell, 1e7, &moved);
+            proptest::prop_assert!(e.abs() < 1e-18 && f.iter().all(|v| v.norm() < 1e-9), "{e} {f:?}");
+        }
+    }
+
+    #[test]
+    fn squeezed_cell_pushes_back() {
+        // uniform compression to 90 % volume along w: the forces push the two w layers apart
+        let mut shift = [V3::zeros(); 8];
+        for (c, s) in shift.iter_mut().enumerate() {
+            if c & 4 != 0 {
+                *s = V3::new(0.0, 0.0, -0.001);
+            }
+        }
+        let (cell, x) = cube_cell(&shift);
+        let (e, f) = cell_energy_and_forces(&cell, 1e7 / 8.0, &x);
+        // E = ½ K V0 (J − 1)² with K = 1e7 Pa, V0 = 1e-6 m³, J = 0.9
+        assert!((e - 0.5 * 1e7 * 1e-6 * 0.01).abs() < 1e-12, "{e}");
+        for (c, fc) in f.iter().enumerate() {
+            assert!(
+                if c & 4 != 0 { fc.z > 0.0 } else { fc.z < 0.0 },
+                "corner {c}: {fc:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn tendon_pulls_but_never_pushes() {
+        let e = V3::new(0.0, 0.0, -1.0);
+        // the tendon edge proximal of its slack position (stretched tendon): all of it resisted
+        let stretched = V3::new(1e-3, 0.0, 2e-3);
+        assert_eq!(tendon_extension(stretched, e), stretched);
+        // distal of it (slack): only the sideways part
+        let slack = V3::new(1e-3, -2e-3, -3e-3);
+        assert_eq!(tendon_extension(slack, e), V3::new(1e-3, -2e-3, 0.0));
     }
 }
