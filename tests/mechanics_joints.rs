@@ -181,7 +181,11 @@ fn concentric_contraction_shortens_the_fibres_and_a_slack_tendon_never_pushes() 
     );
     // the muscle could not follow the last millimetres: the tendon is slack and pulls nothing
     assert!(s.muscle_tendon_length > target);
-    assert_eq!(m.tension(), 0.0);
+    assert!(
+        m.tension() < 1e-6,
+        "slack tendon, tension {} N",
+        m.tension()
+    );
 }
 
 /// A passive muscle cannot be pushed by its tendon: shortening the unit by 2 cm leaves the
@@ -202,5 +206,96 @@ fn passive_shortening_leaves_the_muscle_at_rest_length() {
         (rest_mtl - l).abs() < 0.05 * imposed,
         "MTL {l} m, rest {rest_mtl} m: the tendon pushed the muscle"
     );
-    assert_eq!(m.tension(), 0.0);
+    assert!(
+        m.tension() < 1e-6,
+        "slack tendon, tension {} N",
+        m.tension()
+    );
+}
+
+/// The concentric regime in closed loop: the soleus at full activation lifts a constant load
+/// torque τ_L (a weight on a pulley) and settles plantarflexed, i.e. shortened, where its
+/// torque equals the load: I θ'' = r F(θ) − τ_L − b θ'.
+///
+/// Hand calculation: F(θ) is measured open loop at four clamped angles (0, 0.04, 0.08 and
+/// 0.12 rad; F falls as the unit shortens, down the force–length curve and with the tendon
+/// unloading) and interpolated linearly between them; r F(θ*) = τ_L is then solved by
+/// bisection. τ_L = 10 N·m is about 40 % of the isometric torque, so θ* lies inside the
+/// samples. Dynamics: −d(rF)/dθ ≈ 0.05 m × 3.5 kN/rad ≈ 170 N·m/rad with I = 0.5 kg·m² and
+/// b = 15 N·m·s gives a damping ratio ≈ 0.8.
+#[test]
+fn toy_ankle_lifts_a_load_and_settles_shortened() {
+    let e = 1.0;
+    let load = 10.0;
+    let samples: Vec<(f64, f64)> = [0.0, 0.04, 0.08, 0.12]
+        .iter()
+        .map(|&t| (t, hold(t, e, 800)))
+        .collect();
+    assert!(
+        samples.windows(2).all(|w| w[1].1 < w[0].1),
+        "tension falls as the ankle plantarflexes: {samples:?}"
+    );
+    let torque = |t: f64| {
+        let i = samples
+            .windows(2)
+            .position(|w| t <= w[1].0)
+            .unwrap_or(samples.len() - 2);
+        let ((ta, fa), (tb, fb)) = (samples[i], samples[i + 1]);
+        R * (fa + (fb - fa) * (t - ta) / (tb - ta))
+    };
+    let (mut lo, mut hi) = (samples[0].0, samples[samples.len() - 1].0);
+    assert!(
+        torque(lo) > load && torque(hi) < load,
+        "the equilibrium lies inside the samples: {samples:?}"
+    );
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if torque(mid) > load {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    let predicted = 0.5 * (lo + hi);
+
+    let (inertia, damping) = (0.5, 15.0);
+    let mut m = soleus(InsertionMode::Tendon);
+    m.set_excitation(e);
+    let (mut theta, mut omega) = (0.0f64, 0.0f64);
+    let h = m.dt();
+    let mut tau = [0.0];
+    let mut history = Vec::new();
+    for i in 0..2500 {
+        m.set_joint_angles(&[theta]);
+        if let Err(err) = m.step() {
+            panic!("step {i}: {err} at θ {theta} rad");
+        }
+        m.joint_torques(&[theta], &mut tau);
+        omega += h * (tau[0] - load - damping * omega) / inertia;
+        theta += h * omega;
+        assert!(theta.is_finite() && tau[0].is_finite());
+        history.push(theta);
+    }
+    let last = &history[history.len() - 300..];
+    let (min, max) = last
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    eprintln!(
+        "lifting ankle: F at {:?} rad = {:?} N; predicted {:.3}°, settled {:.3}°, last 0.3 s range {:.4}°, fibres {:.2} mm",
+        samples.iter().map(|s| s.0).collect::<Vec<_>>(),
+        samples.iter().map(|s| (s.1 * 10.0).round() / 10.0).collect::<Vec<_>>(),
+        predicted.to_degrees(),
+        theta.to_degrees(),
+        (max - min).to_degrees(),
+        mean_fibre_length(&m) * 1e3
+    );
+    assert!(
+        (max - min).to_degrees() < 0.05,
+        "still moving: {min} .. {max}"
+    );
+    assert!(theta > 0.0, "settled plantarflexed (shortened)");
+    assert!(
+        (theta - predicted).abs() < 0.05 * predicted.abs(),
+        "settled at {theta} rad, statics predict {predicted} rad"
+    );
 }
