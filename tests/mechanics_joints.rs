@@ -51,6 +51,57 @@ fn hold(theta: f64, e: f64, steps: usize) -> f64 {
     m.tension()
 }
 
+/// The root of `f` in [lo, hi] by bisection, given f(lo) > 0 > f(hi).
+fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+    assert!(
+        f(lo) > 0.0 && f(hi) < 0.0,
+        "the equilibrium lies inside the bracket"
+    );
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Closes the loop for `steps` ms from θ = 0 at rest: the soleus (tendon mode, excitation
+/// `e`) drives one joint, I θ'' = τ_muscle + `load`(θ) − b θ' (semi-implicit Euler), and the
+/// joint angle is fed back every step. Returns the final angle (rad), its peak-to-peak over
+/// the last 0.3 s (rad), and the muscle.
+fn toy_ankle(
+    e: f64,
+    steps: usize,
+    inertia: f64,
+    damping: f64,
+    load: impl Fn(f64) -> f64,
+) -> (f64, f64, Muscle) {
+    let mut m = soleus(InsertionMode::Tendon);
+    m.set_excitation(e);
+    let (mut theta, mut omega) = (0.0f64, 0.0f64);
+    let h = m.dt();
+    let mut tau = [0.0];
+    let mut history = Vec::new();
+    for i in 0..steps {
+        m.set_joint_angles(&[theta]);
+        if let Err(err) = m.step() {
+            panic!("step {i}: {err} at θ {theta} rad");
+        }
+        m.joint_torques(&[theta], &mut tau);
+        omega += h * (tau[0] + load(theta) - damping * omega) / inertia;
+        theta += h * omega;
+        assert!(theta.is_finite() && tau[0].is_finite());
+        history.push(theta);
+    }
+    let (min, max) = history[history.len() - 300..]
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    (theta, max - min, m)
+}
+
 /// A toy ankle I θ'' = r F(θ) − m g l sin(θ + θ_g) − b θ' driven by the simulated soleus.
 ///
 /// θ is plantarflexion; gravity alone would hang the foot at θ = −θ_g (dorsiflexed), so the
@@ -75,55 +126,16 @@ fn toy_ankle_settles_at_the_static_equilibrium() {
     let (mgl, theta_g) = (100.0, 0.3);
     let f_chord = |t: f64| fa + (fb - fa) * (t - ta) / (tb - ta);
     let g = |t: f64| R * f_chord(t) - mgl * (t + theta_g).sin();
-    let (mut lo, mut hi) = (tb, ta);
-    assert!(
-        g(lo) > 0.0 && g(hi) < 0.0,
-        "the equilibrium lies inside the chord"
-    );
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if g(mid) > 0.0 {
-            lo = mid
-        } else {
-            hi = mid
-        }
-    }
-    let predicted = 0.5 * (lo + hi);
-
-    let (inertia, damping) = (0.5, 15.0);
-    let mut m = soleus(InsertionMode::Tendon);
-    m.set_excitation(e);
-    let (mut theta, mut omega) = (0.0f64, 0.0f64);
-    let h = m.dt();
-    let mut tau = [0.0];
-    let mut history = Vec::new();
-    for i in 0..2000 {
-        m.set_joint_angles(&[theta]);
-        if let Err(err) = m.step() {
-            panic!("step {i}: {err} at θ {theta} rad");
-        }
-        m.joint_torques(&[theta], &mut tau);
-        let acc = (tau[0] - mgl * (theta + theta_g).sin() - damping * omega) / inertia;
-        omega += h * acc; // semi-implicit Euler
-        theta += h * omega;
-        assert!(theta.is_finite() && tau[0].is_finite());
-        history.push(theta);
-    }
-    let last = &history[history.len() - 300..];
-    let (min, max) = last
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    let predicted = bisect(g, tb, ta);
+    let (theta, range, _) = toy_ankle(e, 2000, 0.5, 15.0, |t| -mgl * (t + theta_g).sin());
     eprintln!(
         "toy ankle: F(0) {fa:.1} N, F(-0.15) {fb:.1} N; predicted {:.3}°, settled {:.3}°, last 0.3 s range {:.4}°",
         predicted.to_degrees(),
         theta.to_degrees(),
-        (max - min).to_degrees()
+        range.to_degrees()
     );
     // stable: no oscillation left
-    assert!(
-        (max - min).to_degrees() < 0.05,
-        "still moving: {min} .. {max}"
-    );
+    assert!(range.to_degrees() < 0.05, "still moving: range {range} rad");
     // the chord is exact at θ_a and θ_b; the force–angle curve bends a little in between
     assert!(
         (theta - predicted).abs() < 0.05 * predicted.abs(),
@@ -243,56 +255,22 @@ fn toy_ankle_lifts_a_load_and_settles_shortened() {
         let ((ta, fa), (tb, fb)) = (samples[i], samples[i + 1]);
         R * (fa + (fb - fa) * (t - ta) / (tb - ta))
     };
-    let (mut lo, mut hi) = (samples[0].0, samples[samples.len() - 1].0);
-    assert!(
-        torque(lo) > load && torque(hi) < load,
-        "the equilibrium lies inside the samples: {samples:?}"
+    let predicted = bisect(
+        |t| torque(t) - load,
+        samples[0].0,
+        samples[samples.len() - 1].0,
     );
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if torque(mid) > load {
-            lo = mid
-        } else {
-            hi = mid
-        }
-    }
-    let predicted = 0.5 * (lo + hi);
-
-    let (inertia, damping) = (0.5, 15.0);
-    let mut m = soleus(InsertionMode::Tendon);
-    m.set_excitation(e);
-    let (mut theta, mut omega) = (0.0f64, 0.0f64);
-    let h = m.dt();
-    let mut tau = [0.0];
-    let mut history = Vec::new();
-    for i in 0..2500 {
-        m.set_joint_angles(&[theta]);
-        if let Err(err) = m.step() {
-            panic!("step {i}: {err} at θ {theta} rad");
-        }
-        m.joint_torques(&[theta], &mut tau);
-        omega += h * (tau[0] - load - damping * omega) / inertia;
-        theta += h * omega;
-        assert!(theta.is_finite() && tau[0].is_finite());
-        history.push(theta);
-    }
-    let last = &history[history.len() - 300..];
-    let (min, max) = last
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    let (theta, range, m) = toy_ankle(e, 2500, 0.5, 15.0, |_| -load);
     eprintln!(
         "lifting ankle: F at {:?} rad = {:?} N; predicted {:.3}°, settled {:.3}°, last 0.3 s range {:.4}°, fibres {:.2} mm",
         samples.iter().map(|s| s.0).collect::<Vec<_>>(),
         samples.iter().map(|s| (s.1 * 10.0).round() / 10.0).collect::<Vec<_>>(),
         predicted.to_degrees(),
         theta.to_degrees(),
-        (max - min).to_degrees(),
+        range.to_degrees(),
         mean_fibre_length(&m) * 1e3
     );
-    assert!(
-        (max - min).to_degrees() < 0.05,
-        "still moving: {min} .. {max}"
-    );
+    assert!(range.to_degrees() < 0.05, "still moving: range {range} rad");
     assert!(theta > 0.0, "settled plantarflexed (shortened)");
     assert!(
         (theta - predicted).abs() < 0.05 * predicted.abs(),

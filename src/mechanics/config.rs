@@ -31,8 +31,8 @@ pub struct TissueConfig {
     /// Viscous time constant of the links (s): damping c = k · this.
     pub damping_time: f64,
     /// Local bulk modulus (Pa) of each lattice cell: every cell corner stores
-    /// ½ K (V₀/8)(J − 1)², J its volume ratio, so no cell can collapse or fold while another
-    /// bulges (the global volume term alone allows that). 0 = off.
+    /// ½ K (V₀/8)(J − 1)², J its volume ratio, so a cell resists collapsing or folding while
+    /// another bulges (the global volume term alone allows that). 0 = off.
     pub bulk_modulus: f64,
 }
 
