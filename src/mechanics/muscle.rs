@@ -131,37 +131,72 @@ struct Link {
 struct Cell {
     points: [usize; 8],
     rest_det: [f64; 8],
-    /// sign / rest_det of each corner (a multiply in the hot loop, not a divide)
-    sign_over_det: [f64; 8],
+    /// 1 / rest_det of each corner (a multiply in the hot loop, not a divide); 0 for a corner
+    /// left out
+    inv_rest_det: [f64; 8],
 }
 
 impl Cell {
     /// Adds this cell's forces −∂E/∂x to `force` and returns its energy
     /// E = Σ_corners ½ kc det₀ (J − 1)², J = det / det₀ of the corner's triple product of the
     /// edges to its u, v and w neighbours (c^1, c^2, c^4).
+    ///
+    /// With the cell's twelve edges taken in the +u, +v, +w directions, a corner's signed
+    /// triple product is eu·(ev × ew) of the three edges that meet there (the parity sign
+    /// cancels the edges' directions), so the edges and their forces are shared by corners.
     #[inline]
     fn add_forces(&self, kc: f64, x: &[V3], force: &mut [V3]) -> f64 {
         let p: [V3; 8] = self.points.map(|i| x[i]);
-        let mut f = [V3::zeros(); 8];
+        // edge n of an axis joins corner lo(n) to lo(n) + axis bit; n enumerates the other bits
+        let eu: [V3; 4] = std::array::from_fn(|n| {
+            let lo = ((n & 1) << 1) | ((n & 2) << 1);
+            p[lo | 1] - p[lo]
+        });
+        let ev: [V3; 4] = std::array::from_fn(|n| {
+            let lo = (n & 1) | ((n & 2) << 1);
+            p[lo | 2] - p[lo]
+        });
+        let ew: [V3; 4] = std::array::from_fn(|n| {
+            let lo = n & 3;
+            p[lo | 4] - p[lo]
+        });
+        let (mut fu, mut fv, mut fw) = ([V3::zeros(); 4], [V3::zeros(); 4], [V3::zeros(); 4]);
         let mut energy = 0.0;
         for c in 0..8 {
-            let (a, b, d) = (p[c ^ 1] - p[c], p[c ^ 2] - p[c], p[c ^ 4] - p[c]);
+            // the corner's edges: u-edge indexed by (dj, dk), v by (di, dk), w by (di, dj)
+            let (iu, iv, iw) = (
+                ((c >> 1) & 1) | ((c >> 1) & 2),
+                (c & 1) | ((c >> 1) & 2),
+                c & 3,
+            );
+            let (a, b, d) = (eu[iu], ev[iv], ew[iw]);
             let g = [b.cross(&d), d.cross(&a), a.cross(&b)];
-            let strain = a.dot(&g[0]) * self.sign_over_det[c] - 1.0;
-            // −∂/∂x of ½ kc det₀ (J − 1)²: −kc (J − 1) sign ∂det/∂x
-            let s = -kc * strain * self.sign_over_det[c] * self.rest_det[c];
-            let (fa, fb, fd) = (g[0] * s, g[1] * s, g[2] * s);
-            f[c ^ 1] += fa;
-            f[c ^ 2] += fb;
-            f[c ^ 4] += fd;
-            f[c] -= fa + fb + fd;
+            let inv = self.inv_rest_det[c];
+            let strain = a.dot(&g[0]) * inv - 1.0;
+            // −∂/∂(edge) of ½ kc det₀ (J − 1)²; an edge's force acts + on its far end, − on
+            // its near end (inv · det₀ is 1, or 0 for a corner left out)
+            let s = -kc * strain * (inv * self.rest_det[c]);
+            fu[iu] += g[0] * s;
+            fv[iv] += g[1] * s;
+            fw[iw] += g[2] * s;
             energy += self.rest_det[c] * strain * strain;
         }
-        energy *= 0.5 * kc;
+        let mut f = [V3::zeros(); 8];
+        for n in 0..4 {
+            let lo = ((n & 1) << 1) | ((n & 2) << 1);
+            f[lo | 1] += fu[n];
+            f[lo] -= fu[n];
+            let lo = (n & 1) | ((n & 2) << 1);
+            f[lo | 2] += fv[n];
+            f[lo] -= fv[n];
+            let lo = n & 3;
+            f[lo | 4] += fw[n];
+            f[lo] -= fw[n];
+        }
         for (i, fi) in self.points.iter().zip(&f) {
             force[*i] += fi;
         }
-        energy
+        energy * 0.5 * kc
     }
 }
 
@@ -805,22 +840,11 @@ impl Muscle {
                                 }
                             }
                         }
-                        let sign_over_det = std::array::from_fn(|c| {
-                            let sign = if (c as u32).count_ones() % 2 == 0 {
-                                1.0
-                            } else {
-                                -1.0
-                            };
-                            if rest_det[c] > 0.0 {
-                                sign / rest_det[c]
-                            } else {
-                                0.0
-                            }
-                        });
+                        let inv_rest_det = rest_det.map(|d| if d > 0.0 { 1.0 / d } else { 0.0 });
                         cells.push(Cell {
                             points,
                             rest_det,
-                            sign_over_det,
+                            inv_rest_det,
                         });
                     }
                 }
@@ -1616,21 +1640,32 @@ mod tests {
             |c: usize| V3::new((c & 1) as f64, ((c >> 1) & 1) as f64, ((c >> 2) & 1) as f64) * 0.01;
         let x: Vec<V3> = (0..8).map(|c| at(c) + shift[c]).collect();
         // the rest triple product of every corner of a cube is its volume
-        let sign_over_det = std::array::from_fn(|c| {
-            if (c as u32).count_ones() % 2 == 0 {
-                1e6
-            } else {
-                -1e6
-            }
-        });
         (
             Cell {
                 points: std::array::from_fn(|c| c),
                 rest_det: [1e-6; 8],
-                sign_over_det,
+                inv_rest_det: [1e6; 8],
             },
             x,
         )
+    }
+
+    /// The cell energy straight from its definition: each corner's triple product of the
+    /// edges to its neighbours c^1, c^2, c^4, times the corner's parity sign.
+    fn cell_energy_by_definition(cell: &Cell, kc: f64, x: &[V3]) -> f64 {
+        (0..8)
+            .map(|c| {
+                let o = x[cell.points[c]];
+                let [a, b, d] = [1, 2, 4].map(|e| x[cell.points[c ^ e]] - o);
+                let sign = if (c as u32).count_ones() % 2 == 0 {
+                    1.0
+                } else {
+                    -1.0
+                };
+                let j = sign * a.dot(&b.cross(&d)) / cell.rest_det[c];
+                0.5 * kc * cell.rest_det[c] * (j - 1.0) * (j - 1.0)
+            })
+            .sum()
     }
 
     fn cell_energy_and_forces(cell: &Cell, kc: f64, x: &[V3]) -> (f64, Vec<V3>) {
@@ -1662,6 +1697,10 @@ mod tests {
                 "force {} vs finite difference {}", f[point][comp], fd);
             // internal forces: no net force
             proptest::prop_assert!(f.iter().sum::<V3>().norm() < 1e-9 * scale);
+            // the shared-edge evaluation is the corner-by-corner definition
+            let (e, _) = cell_energy_and_forces(&cell, kc, &x);
+            let reference = cell_energy_by_definition(&cell, kc, &x);
+            proptest::prop_assert!((e - reference).abs() <= 1e-12 * reference.abs() + 1e-18, "{e} vs {reference}");
         }
 
         #[test]
