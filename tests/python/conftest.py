@@ -39,6 +39,9 @@ INSTALL = WS / "install" / "myolattice"
 DOMAIN_ID = int(os.environ.get("MYOLATTICE_TEST_DOMAIN", random.Random(os.getpid()).randint(1, 200)))
 os.environ["ROS_DOMAIN_ID"] = str(DOMAIN_ID)
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+# UDP only for the rclpy peers: they reach the node over UDP anyway, and Fast DDS's
+# shared-memory transport leaves fastrtps_* segments in /dev/shm for every peer a test kills.
+os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
 # The environment before any test imports a library that changes it (opensim's module sets
 # loader variables that break rclpy's bundled libraries in child processes).
 BASE_ENV = dict(os.environ)

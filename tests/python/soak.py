@@ -479,6 +479,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if "ROS_DOMAIN_ID" not in os.environ:
         os.environ["ROS_DOMAIN_ID"] = str(random.randint(1, 200))
+    # UDP only, as in conftest.py: no Fast DDS shared-memory segments left behind in /dev/shm
+    os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
     r = run(args.duration, args.warmup, args.workdir)
     print(report(r))
     if args.json:
