@@ -302,6 +302,10 @@ pub struct Muscle {
     base_force: Vec<V3>,
     total_force: Vec<V3>,
     elastic_energy: f64,
+    /// What the tendon edge exerts on the tendon (N) and the tendon's axial tension (N, ≥ 0),
+    /// from the last `update_base_forces`; tendon mode only.
+    tendon_pull: V3,
+    tendon_tension: f64,
     // scratch
     s1: Vec<V3>,
     s2: Vec<V3>,
@@ -955,6 +959,8 @@ impl Muscle {
             base_force: vec![V3::zeros(); n],
             total_force: vec![V3::zeros(); n],
             elastic_energy: 0.0,
+            tendon_pull: V3::zeros(),
+            tendon_tension: 0.0,
             s1: vec![V3::zeros(); n],
             s2: vec![V3::zeros(); n],
             rhs: vec![V3::zeros(); nf],
@@ -1112,13 +1118,12 @@ impl Muscle {
     /// muscle pulls the insertion towards its origin. Never negative in tendon mode (a slack
     /// tendon carries 0); in isometric and prescribed modes the kinematic drive can push.
     pub fn tension(&self) -> f64 {
-        let t = -self.state.force.dot(&self.line_of_action);
         if self.tendon_k > 0.0 {
-            // a tendon only pulls (Σ k·max(stretch, 0) ≥ 0); below 0 is rounding of the
-            // sideways parts, and max also turns a slack tendon's −0 into 0
-            t.max(0.0)
+            // Σ k·max(stretch, 0), summed axially (projecting the pull would add the rounding
+            // of its sideways parts)
+            self.tendon_tension
         } else {
-            t
+            -self.state.force.dot(&self.line_of_action)
         }
     }
 
@@ -1410,11 +1415,17 @@ impl Muscle {
             energy += 0.5 * self.volume_stiffness * dv * dv;
         }
         if self.tendon_k > 0.0 {
-            let anchor = self.line_of_action * self.target_offset(self.time);
+            let e = self.line_of_action;
+            let anchor = e * self.target_offset(self.time);
+            self.tendon_pull = V3::zeros();
+            self.tendon_tension = 0.0;
             for &p in &self.driven {
-                let d =
-                    tendon_extension(self.x[p] - (self.rest_x[p] + anchor), self.line_of_action);
+                let offset = self.x[p] - (self.rest_x[p] + anchor);
+                let d = tendon_extension(offset, e);
                 self.base_force[p] -= d * self.tendon_k;
+                self.tendon_pull += d * self.tendon_k;
+                // the stretch along the line of action; a slack point adds exactly 0
+                self.tendon_tension += self.tendon_k * (-offset.dot(&e)).max(0.0);
                 energy += 0.5 * self.tendon_k * d.norm_squared();
             }
         }
@@ -1443,7 +1454,6 @@ impl Muscle {
     fn fill_state(&mut self) {
         let nu = self.size[0];
         let [_, nv, _] = self.size;
-        let anchor = self.line_of_action * self.target_offset(self.time);
         let s = &mut self.state;
         s.step = self.steps;
         s.time = self.time;
@@ -1460,13 +1470,7 @@ impl Muscle {
         s.potential_energy = self.elastic_energy;
         // force on the insertion: what the muscle exerts on its tendon edge
         s.force = if self.tendon_k > 0.0 {
-            self.driven
-                .iter()
-                .map(|&p| {
-                    tendon_extension(self.x[p] - self.rest_x[p] - anchor, self.line_of_action)
-                        * self.tendon_k
-                })
-                .sum()
+            self.tendon_pull
         } else {
             self.driven.iter().map(|&p| self.total_force[p]).sum()
         };
