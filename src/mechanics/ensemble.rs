@@ -62,20 +62,17 @@ impl Stepper {
         Ok(Self { pool, threads })
     }
 
-    /// A stepper for `items` items: `threads` threads, or with 0 one per available core but
-    /// no more than there are items.
+    /// A stepper for `items` items: `threads` threads, or with 0 one per available core; in
+    /// both cases no more than there are items (a thread without an item would only wait).
     ///
     /// # Failures
     /// [`StepperError`] when the operating system refuses the threads.
     pub fn for_items(threads: usize, items: usize) -> Result<Self, StepperError> {
-        match threads {
-            0 => Self::new(
-                std::thread::available_parallelism()
-                    .map_or(1, |c| c.get())
-                    .min(items.max(1)),
-            ),
-            t => Self::new(t),
-        }
+        let wanted = match threads {
+            0 => std::thread::available_parallelism().map_or(1, |c| c.get()),
+            t => t,
+        };
+        Self::new(wanted.min(items.max(1)))
     }
 
     /// Number of threads.
@@ -127,7 +124,7 @@ struct Slot {
 }
 
 impl MuscleEnsemble {
-    /// The muscles, stepped on `threads` threads (0 = one per core, capped at the muscle count).
+    /// The muscles, stepped on `threads` threads (0 = one per core), at most one per muscle.
     ///
     /// # Failures
     /// [`StepperError`] when the threads cannot be started.

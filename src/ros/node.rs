@@ -462,8 +462,7 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             )));
         }
     }
-    // an explicit thread count is capped at the muscle count too
-    let stepper = crate::mechanics::Stepper::for_items(threads.min(slots.len()), slots.len())
+    let stepper = crate::mechanics::Stepper::for_items(threads, slots.len())
         .map_err(|e| NodeError::Parameter(e.to_string()))?;
 
     // --- DDS ---
