@@ -667,3 +667,52 @@ fn simulate_checks_the_disk_and_names_the_file_on_write_errors() {
     assert!(err.contains("removed the partial outputs"), "{err}");
     assert!(!out.join("fibres.csv").exists(), "partial outputs removed");
 }
+
+#[test]
+fn fibres_every_thins_the_fibre_rows_and_keeps_their_values() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (all, thin) = (tmp.path().join("all"), tmp.path().join("thin"));
+    for (out, every) in [(&all, "1"), (&thin, "5")] {
+        let o = run_bounded(
+            &[
+                &"simulate",
+                &"--duration",
+                &"0.02",
+                &"--constant",
+                &"1",
+                &"--fibres-every",
+                &every,
+                &"-o",
+                out,
+            ],
+            Duration::from_secs(120),
+        );
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let stdout = text(&o.stdout);
+        assert!(
+            stdout.contains("real time") && stdout.contains("writing outputs took"),
+            "the run reports its speed and output share: {stdout}"
+        );
+    }
+    let (a, b) = (
+        csv_rows(&all.join("fibres.csv")),
+        csv_rows(&thin.join("fibres.csv")),
+    );
+    let fibres = a.iter().filter(|r| r[0] == a[0][0]).count();
+    assert!(fibres > 1);
+    // the initial state plus 20 steps, every step / every fifth step (0, 5, 10, 15, 20)
+    assert_eq!(a.len(), 21 * fibres);
+    assert_eq!(b.len(), 5 * fibres);
+    for r in &b {
+        let same = a
+            .iter()
+            .find(|q| q[0] == r[0] && q[1] == r[1])
+            .unwrap_or_else(|| panic!("row at t = {} fibre {} not in the full file", r[0], r[1]));
+        assert_eq!(same, r, "thinned rows are the full rows");
+    }
+    assert_eq!(
+        csv_rows(&all.join("state.csv")),
+        csv_rows(&thin.join("state.csv")),
+        "state.csv keeps a row per step"
+    );
+}

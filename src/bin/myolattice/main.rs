@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+mod csv_row;
 mod curves;
 mod fit;
 mod kernel;

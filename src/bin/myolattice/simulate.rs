@@ -36,6 +36,10 @@ pub struct SimulateArgs {
     /// Write the control points every N steps to lattice.csv (0 = never).
     #[arg(long, default_value_t = 10)]
     pub lattice_every: u64,
+    /// Write the per-fibre rows every N steps to fibres.csv (0 = never; state.csv has a row
+    /// every step regardless).
+    #[arg(long, default_value_t = 1)]
+    pub fibres_every: u64,
     /// Also record a rosbag2 (MCAP) bag with the node's topics into this directory.
     #[arg(long)]
     pub bag: Option<PathBuf>,
@@ -86,7 +90,10 @@ pub struct SimulateArgs {
 fn estimate_output_bytes(a: &SimulateArgs, steps: u64, fibres: usize, points: usize) -> f64 {
     let steps = steps as f64 + 1.0;
     let (nf, np) = (fibres as f64, points as f64);
-    let mut per_step = 16.0 * 20.0 + nf * 10.0 * 16.0;
+    let mut per_step = 16.0 * 20.0;
+    if a.fibres_every > 0 {
+        per_step += nf * 10.0 * 16.0 / a.fibres_every as f64;
+    }
     if a.lattice_every > 0 {
         per_step += np * 8.0 * 14.0 / a.lattice_every as f64;
     }
@@ -533,53 +540,57 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
         std::array::from_fn(|_| Vec::with_capacity(steps.min(1 << 22) as usize));
     let mut exc = vec![0.0; groups.len()];
     let [nu, nv, _] = model.solid.size();
-    let write_step = |s: &MuscleState,
-                      muscle: &Muscle,
-                      state_csv: &mut dyn Write,
-                      fibre_csv: &mut dyn Write|
+    let group_of: Vec<String> = (0..muscle.fibre_count())
+        .map(|i| muscle.group_names()[muscle.fibre_group(i)].clone())
+        .collect();
+    let fibres_every = a.fibres_every;
+    let mut row = crate::csv_row::Row::default();
+    let mut write_step = |s: &MuscleState,
+                          state_csv: &mut dyn Write,
+                          fibre_csv: &mut dyn Write|
      -> Result<()> {
-        writeln!(
-            state_csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            s.time,
-            s.force.x,
-            s.force.y,
-            s.force.z,
-            s.force.norm(),
-            s.muscle_tendon_length,
-            s.volume,
-            s.volume_error,
-            s.kinetic_energy,
-            s.potential_energy,
-            mean(s, |f| f.length),
-            mean(s, |f| f.velocity),
-            mean(s, |f| f.pennation).to_degrees(),
-            mean(s, |f| f.activation),
-            s.fibres.iter().map(|f| f.active_force).sum::<f64>(),
-            s.fibres.iter().map(|f| f.passive_force).sum::<f64>(),
-        )?;
-        for (i, f) in s.fibres.iter().enumerate() {
-            writeln!(
-                fibre_csv,
-                "{},{},{},{},{},{},{},{},{},{}",
-                s.time,
-                i,
-                muscle.group_names()[muscle.fibre_group(i)],
-                f.length,
-                f.velocity,
-                f.pennation.to_degrees(),
-                f.excitation,
-                f.activation,
-                f.active_force,
-                f.passive_force
-            )?;
+        row.f(s.time)
+            .f(s.force.x)
+            .f(s.force.y)
+            .f(s.force.z)
+            .f(s.force.norm())
+            .f(s.muscle_tendon_length)
+            .f(s.volume)
+            .f(s.volume_error)
+            .f(s.kinetic_energy)
+            .f(s.potential_energy)
+            .f(mean(s, |f| f.length))
+            .f(mean(s, |f| f.velocity))
+            .f(mean(s, |f| f.pennation).to_degrees())
+            .f(mean(s, |f| f.activation))
+            .f(s.fibres.iter().map(|f| f.active_force).sum::<f64>())
+            .f(s.fibres.iter().map(|f| f.passive_force).sum::<f64>())
+            .end(state_csv)?;
+        if fibres_every > 0 && s.step % fibres_every == 0 {
+            for (i, f) in s.fibres.iter().enumerate() {
+                row.f(s.time)
+                    .u(i as u64)
+                    .s(&group_of[i])
+                    .f(f.length)
+                    .f(f.velocity)
+                    .f(f.pennation.to_degrees())
+                    .f(f.excitation)
+                    .f(f.activation)
+                    .f(f.active_force)
+                    .f(f.passive_force)
+                    .end(fibre_csv)?;
+            }
         }
         Ok(())
     };
-    write_step(muscle.state(), &muscle, &mut state_csv, &mut fibre_csv)?;
+    write_step(muscle.state(), &mut state_csv, &mut fibre_csv)?;
     let mut failure = None;
     let mut bag_failure = None;
     let mut interrupted = false;
+    // wall time of the loop, and of the part of it spent writing outputs
+    let started = std::time::Instant::now();
+    let mut writing = std::time::Duration::ZERO;
+    let mut lattice_row = crate::csv_row::Row::default();
     for _ in 0..steps {
         if stop.load(Ordering::Relaxed) {
             interrupted = true;
@@ -598,22 +609,21 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
             break;
         }
         let s = muscle.state();
-        write_step(s, &muscle, &mut state_csv, &mut fibre_csv)?;
+        let write_start = std::time::Instant::now();
+        write_step(s, &mut state_csv, &mut fibre_csv)?;
         if let Some(w) = lattice_csv.as_mut() {
             if s.step % a.lattice_every == 0 {
                 for (idx, p) in s.control_points.iter().enumerate() {
-                    writeln!(
-                        w,
-                        "{},{},{},{},{},{},{},{}",
-                        s.time,
-                        idx,
-                        idx % nu,
-                        (idx / nu) % nv,
-                        idx / (nu * nv),
-                        p.x,
-                        p.y,
-                        p.z
-                    )?;
+                    lattice_row
+                        .f(s.time)
+                        .u(idx as u64)
+                        .u((idx % nu) as u64)
+                        .u(((idx / nu) % nv) as u64)
+                        .u((idx / (nu * nv)) as u64)
+                        .f(p.x)
+                        .f(p.y)
+                        .f(p.z)
+                        .end(w)?;
                 }
             }
         }
@@ -628,6 +638,7 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
         if let Some(v) = vtk_series.as_mut() {
             v.observe(&muscle)?;
         }
+        writing += write_start.elapsed();
         progress.inc(1);
         series[0].push((s.time, s.force.norm()));
         series[1].push((s.time, s.volume_error * 100.0));
@@ -635,11 +646,14 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
         series[3].push((s.time, mean(s, |f| f.length) * 1e3));
     }
     progress.finish_and_clear();
+    let flush_start = std::time::Instant::now();
     state_csv.flush()?;
     fibre_csv.flush()?;
     if let Some(mut w) = lattice_csv {
         w.flush()?;
     }
+    writing += flush_start.elapsed();
+    let wall = started.elapsed().as_secs_f64();
     if let Some(r) = recorder {
         if bag_failure.is_none() {
             match r.finish() {
@@ -698,6 +712,13 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
         mean(s, |f| f.length) * 1e3,
         mean(s, |f| f.pennation).to_degrees()
     );
+    if wall > 0.0 {
+        println!(
+            "wall time {wall:.2} s in the step loop ({:.1}x real time); writing outputs took {:.0} % of it",
+            s.time / wall,
+            100.0 * writing.as_secs_f64() / wall
+        );
+    }
     if let Some(e) = bag_failure {
         bail!(
             "{e}; the other outputs up to t = {:.4} s were written to {}",
