@@ -5,6 +5,10 @@ dt: 0.001                     # time step (s)
 density: 1060.0               # muscle density (kg/m^3); masses are lumped per spatial point
 gravity: [0.0, 0.0, 0.0]      # gravity (m/s^2) in the model frame; zero = off
 specific_tension: 300000.0    # specific tension (Pa): F_max of a fibre = this x its PCSA share (V_f / L_opt)
+                              # 0.3 MPa: the value finite-element muscle models commonly use, inside the in-vivo range of
+                              # human muscle: soleus 0.15 MPa (Maganaris et al. 2001, J Appl Physiol 90:865), knee extensors
+                              # 0.25 MPa (Narici et al. 1992, Eur J Appl Physiol 65:438). OpenSim gait models are scaled higher
+                              # (Rajagopal et al. 2016: 0.6 MPa) to reach gait joint moments; raise it to compare with them
 max_contraction_velocity: 10.0  # v_max in optimal fibre lengths per second
 fibre_damping: 0.01           # OpenSim fiber_damping: damping force F_max * beta * v/(v_max L_opt)
 mass_damping: 20.0            # mass-proportional damping rate (1/s)
