@@ -37,7 +37,10 @@ pub(crate) enum Dof {
 ///
 /// # Failures
 /// [`MechanicsError::Model`] or [`MechanicsError::Config`] naming the face or field.
-pub(crate) fn check_ends(model: &MuscleModel, config: &MechanicsConfig) -> Result<(), MechanicsError> {
+pub(crate) fn check_ends(
+    model: &MuscleModel,
+    config: &MechanicsConfig,
+) -> Result<(), MechanicsError> {
     if !matches!(
         (model.origin, model.insertion),
         (Face::U0, Face::U1) | (Face::U1, Face::U0)
@@ -52,7 +55,9 @@ pub(crate) fn check_ends(model: &MuscleModel, config: &MechanicsConfig) -> Resul
         return Err(MechanicsError::Config(ConfigError {
             field: "insertion.tendon_edge".into(),
             value: format!("{edge:?}"),
-            requirement: "must be a V or W face (an edge of the insertion face) or the insertion face itself".into(),
+            requirement:
+                "must be a V or W face (an edge of the insertion face) or the insertion face itself"
+                    .into(),
         }));
     }
     Ok(())
@@ -303,8 +308,8 @@ impl Attachments {
 
     /// Current muscle–tendon length (m): origin-patch centroid to tendon-edge centroid.
     pub(crate) fn muscle_tendon_length(&self, x: &[V3]) -> f64 {
-        let origin_c = self.origin_points.iter().map(|&p| x[p]).sum::<V3>()
-            / self.origin_points.len() as f64;
+        let origin_c =
+            self.origin_points.iter().map(|&p| x[p]).sum::<V3>() / self.origin_points.len() as f64;
         let edge_c = self.driven.iter().map(|&p| x[p]).sum::<V3>() / self.driven.len() as f64;
         (edge_c - origin_c).norm()
     }

@@ -123,7 +123,7 @@ impl Lattice {
             }
         }
         let total: f64 = cell_volume.iter().sum();
-        if cell_volume.iter().any(|&c| !(c > 0.0)) {
+        if cell_volume.iter().any(|&c| c.is_nan() || c <= 0.0) {
             return Err(MechanicsError::Model(
                 "a lattice cell has non-positive rest volume".into(),
             ));

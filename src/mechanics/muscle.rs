@@ -520,10 +520,18 @@ impl Muscle {
 
     /// q = B⁻¹ x, V, ∇V, fibre lengths and velocities at the current x, v.
     fn update_geometry(&mut self) {
-        self.lattice
-            .to_control_points(&self.x, &mut self.s1, &mut self.s2, self.solid.points_mut());
-        self.global_volume
-            .update(&self.lattice, self.solid.points(), &mut self.s1, &mut self.s2);
+        self.lattice.to_control_points(
+            &self.x,
+            &mut self.s1,
+            &mut self.s2,
+            self.solid.points_mut(),
+        );
+        self.global_volume.update(
+            &self.lattice,
+            self.solid.points(),
+            &mut self.s1,
+            &mut self.s2,
+        );
         self.fibres.update_geometry(&self.x, &self.v);
     }
 
@@ -653,19 +661,21 @@ mod tests {
 
     #[test]
     fn groups_take_their_own_excitation() {
-        let mut cfg = MechanicsConfig::default();
-        cfg.groups = vec![
-            crate::mechanics::GroupConfig {
-                name: "medial".into(),
-                v: [0.0, 0.5],
-                w: [0.0, 1.0],
-            },
-            crate::mechanics::GroupConfig {
-                name: "lateral".into(),
-                v: [0.5, 1.0],
-                w: [0.0, 1.0],
-            },
-        ];
+        let cfg = MechanicsConfig {
+            groups: vec![
+                crate::mechanics::GroupConfig {
+                    name: "medial".into(),
+                    v: [0.0, 0.5],
+                    w: [0.0, 1.0],
+                },
+                crate::mechanics::GroupConfig {
+                    name: "lateral".into(),
+                    v: [0.5, 1.0],
+                    w: [0.0, 1.0],
+                },
+            ],
+            ..Default::default()
+        };
         let mut m = Muscle::new(&block(), &cfg).unwrap();
         assert_eq!(
             m.group_names(),

@@ -27,10 +27,7 @@ pub(crate) fn corner_forces(
     rest_det: f64,
 ) -> ([V3; 3], f64) {
     let s = -kc * strain * (inv * rest_det);
-    (
-        [g[0] * s, g[1] * s, g[2] * s],
-        rest_det * strain * strain,
-    )
+    ([g[0] * s, g[1] * s, g[2] * s], rest_det * strain * strain)
 }
 
 /// The corner's stiffness bound on each of the six pairs of its four points: the

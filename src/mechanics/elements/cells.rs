@@ -153,7 +153,7 @@ impl LatticeCells {
                             let o = rest_x[points[c]];
                             let [a, b, d] = [1, 2, 4].map(|e| rest_x[points[c ^ e]] - o);
                             rest_det[c] = sign * a.dot(&b.cross(&d));
-                            if !(rest_det[c] > 0.0) {
+                            if rest_det[c].is_nan() || rest_det[c] <= 0.0 {
                                 // a strongly curved but valid solid can have a re-entrant corner
                                 // in its sampling lattice; J means nothing there, so that corner
                                 // is left out (its force and energy are 0)

@@ -220,7 +220,10 @@ impl Fibres {
     }
     /// Current lengths (m) with each fibre's Hill model.
     pub(crate) fn lengths(&self) -> impl Iterator<Item = (f64, &HillFibre)> {
-        self.len.iter().zip(&self.fibres).map(|(&l, f)| (l, &f.hill))
+        self.len
+            .iter()
+            .zip(&self.fibres)
+            .map(|(&l, f)| (l, &f.hill))
     }
 
     /// Lengths, velocities, tangents and passive energies at positions `x`, velocities `v`.

@@ -47,7 +47,7 @@ impl GlobalVolume {
         if frozen_origin {
             op.freeze_face(0, usize::from(model.origin == Face::U1), solid.points());
         }
-        if !(rest > 0.0) {
+        if rest.is_nan() || rest <= 0.0 {
             return Err(MechanicsError::Model(format!(
                 "rest volume {rest:e} m³ is not positive"
             )));

@@ -85,7 +85,7 @@ pub(crate) fn tissue_links(
         &[[0, 1, 1], [0, 1, 0]],
     ];
     for fam in families {
-        if !(tissue.youngs_modulus > 0.0) {
+        if tissue.youngs_modulus.is_nan() || tissue.youngs_modulus <= 0.0 {
             break; // no legacy links
         }
         let mut pairs = Vec::new();
