@@ -477,9 +477,40 @@ fn hostile_inputs_are_refused_quickly_naming_the_limit() {
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/soleus.yaml");
     let out = d.join("out");
     let s = |p: &Path| p.display().to_string();
+    // a lattice over the control-point cap in a file well under the size cap (the issue's
+    // 200³ model: 254 MB, refused by size; 30³ = 27 000 points is 1.5 MB)
+    let dense = d.join("dense.json");
+    myolattice::model::MuscleModel::new(
+        "dense",
+        "box",
+        myolattice::spline::BSplineSolid::from_box(
+            [30, 30, 30],
+            [3, 3, 3],
+            nalgebra::Vector3::zeros(),
+            nalgebra::Vector3::new(0.02, 0.02, 0.1),
+        ),
+    )
+    .save(&dense)
+    .unwrap();
+    let fibres_csv = d.join("fibres.csv");
+    std::fs::write(&fibres_csv, "region,fibre,x,y,z\n").unwrap();
+    let fit = |lattice: &str| -> Vec<String> {
+        vec![
+            "fit".into(),
+            s(&fibres_csv),
+            "--lattice".into(),
+            lattice.into(),
+            "-o".into(),
+            s(&d.join("fit.yaml")),
+        ]
+    };
     let cases: Vec<(Vec<String>, &str)> = vec![
         (vec!["volume".into(), s(&zero)], "only regular files"),
         (vec!["volume".into(), s(&big)], "--max-input-mb"),
+        (vec!["volume".into(), s(&dense)], "--max-control-points"),
+        (fit("4294967296x4x4"), "--max-lattice"),
+        (fit("200x200x200"), "--max-lattice"),
+        (fit("60x60x60"), "--max-control-points"),
         (
             vec!["eval".into(), s(&model), "--params".into(), s(&zero_csv)],
             "only regular files",

@@ -135,3 +135,90 @@ fn shipped_params_file_parses_for_any_namespace() {
         assert_eq!(s.state_rate, 1000.0);
     }
 }
+
+/// Every parameter the node declares is in the shipped params file (`model` as a commented
+/// line: the launch file passes it), with its default (`frame_id` is the bundled soleus's).
+#[test]
+fn shipped_params_file_lists_every_parameter() {
+    use myolattice::ros::settings::declarations;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let f = root.join("config/myolattice.params.yaml");
+    let text = std::fs::read_to_string(&f).unwrap();
+    let p = myolattice::ros::args::read_params_file(&f, "/myolattice").unwrap();
+    let m: std::collections::BTreeMap<_, _> = p.into_iter().collect();
+    let mut missing = Vec::new();
+    for d in declarations() {
+        match m.get(d.name) {
+            Some(v) if d.name == "frame_id" => assert_eq!(v.to_string(), "soleus"),
+            Some(v) => assert_eq!(v, &d.default, "{}: the params file's value is not the default", d.name),
+            None if text.contains(&format!("# {}:", d.name)) => {}
+            None => missing.push(d.name),
+        }
+    }
+    assert!(m.contains_key("use_sim_time"));
+    assert!(missing.is_empty(), "not in {}: {missing:?}", f.display());
+}
+
+/// The parameter tables of docs/ros-interface.md and the README have a row for every
+/// parameter, naming its range (both bounds, the longest string, or every choice).
+#[test]
+fn parameter_tables_list_every_parameter_with_its_range() {
+    use myolattice::ros::settings::{declarations, Range};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for doc in ["docs/ros-interface.md", "README.md"] {
+        let text = std::fs::read_to_string(root.join(doc)).unwrap().replace('−', "-");
+        let mut bad = Vec::new();
+        for d in declarations() {
+            let key = format!("`{}`", d.name);
+            // a row of the parameter table: | name | type | default | range | meaning |
+            let Some(row) = text.lines().find(|l| {
+                let c: Vec<&str> = l.split('|').collect();
+                l.starts_with("| ")
+                    && c.len() == 7
+                    && c[1].contains(&key)
+                    && ["bool", "double", "integer", "string"].contains(&c[2].trim())
+            }) else {
+                bad.push(format!("{}: no row", d.name));
+                continue;
+            };
+            let range = row.split('|').nth(4).unwrap_or("");
+            let want: Vec<String> = match d.range {
+                Range::Bool => vec![],
+                Range::Double { min, max, .. } => vec![format!("{min}"), format!("{max}")],
+                Range::Integer { min, max } => vec![min.to_string(), max.to_string()],
+                Range::String { max_len, choices, .. } if choices.is_empty() => vec![max_len.to_string()],
+                Range::String { choices, .. } => choices.iter().map(|c| format!("`{c}`")).collect(),
+            };
+            for w in want {
+                if !range.contains(&w) {
+                    bad.push(format!("{}: range column {range:?} lacks {w}", d.name));
+                }
+            }
+        }
+        assert!(bad.is_empty(), "{doc}: {bad:#?}");
+    }
+}
+
+/// The shared-memory joint-state magic the docs give is the one the node checks (issue 14:
+/// the docs once gave the byte-reversed 0x4A4F494E545F5631).
+#[test]
+fn documented_joint_state_magic_is_the_checked_one() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for doc in ["docs/kinematics.md", "README.md"] {
+        let text = std::fs::read_to_string(root.join(doc)).unwrap();
+        let found: Vec<u64> = text
+            .match_indices("`magic` = 0x")
+            .map(|(i, m)| {
+                let hex: String = text[i + m.len()..]
+                    .chars()
+                    .take_while(|c| c.is_ascii_hexdigit())
+                    .collect();
+                u64::from_str_radix(&hex, 16).unwrap()
+            })
+            .collect();
+        assert!(!found.is_empty(), "{doc} gives no joint-state magic");
+        for m in found {
+            assert_eq!(m, myolattice::shm::JOINT_MAGIC, "{doc}: magic {m:#X}");
+        }
+    }
+}

@@ -1,30 +1,9 @@
 //! The node's ROS parameters: names, defaults, validation (pure).
 //!
-//! | parameter | type | default | meaning |
-//! |---|---|---|---|
-//! | `frame_id` | string | `muscle` | frame of every stamped message |
-//! | `state_rate` | double | 1000.0 | Hz, `muscle_state` and `tendon_force` (capped at 1/dt) |
-//! | `fibre_rate` | double | 100.0 | Hz, `fibre_states` |
-//! | `lattice_rate` | double | 100.0 | Hz, `control_lattice` |
-//! | `marker_rate` | double | 10.0 | Hz, `markers` (0 disables) |
-//! | `diagnostics_rate` | double | 1.0 | Hz, `/diagnostics` |
-//! | `input_timeout` | double | 0.5 | s without a command before input is stale (0: never) |
-//! | `stale_decay_time` | double | 0.05 | s, time constant of the decay to 0 when stale |
-//! | `warn_interval` | double | 1.0 | s, minimum time between two warnings of one kind |
-//! | `marker_color` | string | `activation` | `activation` or `pennation` |
-//! | `marker_max_fibres` | integer | 64 | fibres drawn (evenly spread) |
-//! | `marker_samples` | integer | 16 | points per fibre line strip |
-//! | `demo` | bool | false | built-in excitation pattern when no command is fresh |
-//! | `demo_period` | double | 4.0 | s, period of the demo pattern |
-//! | `demo_max` | double | 0.8 | peak excitation of the demo pattern |
-//! | `max_catchup_steps` | integer | 50 | steps run at most per loop pass when behind real time |
-//! | `shm.enable` | bool | true | publish every step to iceoryx2 shared memory |
-//! | `shm.max_subscribers` | integer | 8 | shared-memory consumers allowed (start-up only) |
-//! | `shm.prefix` | string | `` | iceoryx2 file prefix (start-up only; empty: default) |
-//! | `shm.root_path` | string | `` | iceoryx2 root folder (start-up only; empty: default) |
-//! | `reset_service_mapping` | string | `enhanced` | `enhanced` (Fast DDS), `cyclone` or `basic` (start-up only) |
-//! | `model` | string | `` | model file if `--model` is not given; empty: bundled soleus (start-up only) |
-//! | `use_sim_time` | bool | false | follow `/clock` (rosgraph_msgs/Clock); built in |
+//! [`declarations`] is the list: name, type (the default's), default, range with upper bounds,
+//! whether it is start-up only, and a description. The table of all of them, with their
+//! ranges, is in docs/ros-interface.md and the README, and config/myolattice.params.yaml
+//! lists each with its default; tests/node_cli.rs checks both against [`declarations`].
 //!
 //! Every parameter can be set at start-up (`-p`, `--params-file`); all but the
 //! start-up-only ones can be changed at run time through the parameter services.

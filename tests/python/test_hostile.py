@@ -8,6 +8,7 @@ an rclpy peer on Fast DDS, with bounded waits. Each test prints one ``FIGURES {.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 import os
@@ -308,23 +309,57 @@ def test_large_plausible_jumps_and_longest_extrapolation(hostile):
     assert int(d["consecutive_faults"]) == 0
 
 
+def lag_periods(log: str) -> list[float]:
+    """The node's per-second `lag(max)=… ms` figures (its status lines), oldest first."""
+    return [float(x.split("lag(max)=")[1].split("ms")[0]) for x in log.splitlines() if "lag(max)=" in x]
+
+
+def error_lines(log: str) -> int:
+    """Lines logged at ERROR level (env_logger: `[stamp ERROR target] …`)."""
+    return sum(1 for ln in log.splitlines() if " ERROR " in ln)
+
+
+# The cap on a fragmented sample's claimed size (vendor/rustdds, `// myolattice patch:`).
+MAX_SAMPLE_BYTES = 16 << 20
+
+
 def test_activation_array_flood_is_bounded(hostile, rclpy_node):
+    """Twelve 10^7-element activation arrays (80 MB each, fragmented): refused by the
+    patched RustDDS before any buffer is allocated, so no step stalls by more than 5 ms,
+    memory returns to within 10 % of its baseline, and the log gets a bounded number of
+    lines (before the patch: lag 268 ms, 2096-3387 steps skipped, RSS 23 MB -> 1.5 GB that
+    stayed, 20 441 ERROR lines)."""
     from std_msgs.msg import Float64MultiArray
 
     p, state, dg, pubs, params = hostile
     time.sleep(1.0)
+    # a quiet window as long as the flood, for the machine's own lag (other processes on
+    # the cores); the flood may add at most 5 ms to it
+    q0 = time.monotonic()
+    log_q = p.log()
+    dq = diag(dg)[0]
+    time.sleep(5.0)
     rss0 = rss_kb(p.pid)
     d0 = diag(dg)[0]
+    log0 = p.log()
+    quiet = lag_periods(log0)[len(lag_periods(log_q)):]
+    quiet_diag = [float(kv.value) for m in dg.since(q0) for st in m.status if NODE in st.name
+                  for kv in st.values if kv.key == "max_lag_ms"]
+    skipped_quiet = int(d0["skipped_steps"]) - int(dq["skipped_steps"])
+    lags_before = lag_periods(log0)
     big = Float64MultiArray()
     big.data = [0.5] * 10**7
+    assert 8 * len(big.data) > MAX_SAMPLE_BYTES
     t0 = time.monotonic()
+    peak = rss0
     for _ in range(12):
         pubs["arr"].publish(big)
+        peak = max(peak, rss_kb(p.pid))
     flood_s = time.monotonic() - t0
-    peak = rss_kb(p.pid)
-    time.sleep(2.0)
+    # the peer's writer keeps its samples until acknowledged: the node acknowledges the
+    # refused ones as not available, so the flood ends (bounded wait on the peer's side)
+    time.sleep(max(0.0, 5.0 - flood_s))
     peak = max(peak, rss_kb(p.pid))
-    # the flood is over: memory goes back (bounded wait), and the rate with it
     t1 = time.monotonic()
     while rss_kb(p.pid) > rss0 * 1.10 and time.monotonic() - t1 < 15:
         time.sleep(0.5)
@@ -332,21 +367,82 @@ def test_activation_array_flood_is_bounded(hostile, rclpy_node):
     rss1 = rss_kb(p.pid)
     r = rate(state, 1.0)
     d = diag(dg)[0]
-    skipped = int(d["skipped_steps"]) - int(d0["skipped_steps"])
-    figures(row="flood", rss0_kb=rss0, peak_kb=peak, rss_after_kb=rss1, settle_s=settle, rate_after_hz=r,
-            max_lag_ms=d["max_lag_ms"], skipped=skipped, undecodable=d["rejected_undecodable"], flood_s=flood_s,
-            alive=p.alive(), step_errors=d["step_errors"])
-    assert p.alive() and int(d["step_errors"]) == int(d0["step_errors"])
     log = p.log()
-    # the node's own step rate (its status lines), independent of the flooded peer
-    rates = [int(x.split("rate=")[1].split("Hz")[0]) for x in log.splitlines() if " rate=" in x]
-    figures(row="flood_node_rates", rates_hz=rates[-25:])
-    assert min(rates[-20:]) > 0, "the loop never froze"
-    assert log.count("ERROR") < 100, "log flood"
-    # The issue's 10 % RSS target is NOT met: RustDDS 0.15.1 reassembles every fragmented
-    # sample in a buffer of the full claimed size before the node can see it (see the report);
-    # this bound only catches a regression beyond what the node's own decode could add.
-    assert rss1 < 2_000_000, f"RSS {rss1} kB after the flood"
+    during = lag_periods(log)[len(lags_before):]
+    with dg.lock:  # the flood window: as long as the quiet one
+        window = [m for tt, m in dg.items if t0 <= tt <= t0 + 5.0]
+    diag_lags = [float(kv.value) for m in window for st in m.status if NODE in st.name
+                 for kv in st.values if kv.key == "max_lag_ms"]
+    skipped = int(d["skipped_steps"]) - int(d0["skipped_steps"])
+    new_log = log[len(log0):]
+    dropped_lines = new_log.count("dropping a fragmented sample")
+    quiet_max = max(quiet + quiet_diag, default=0.0)
+    flood_max = max(during[:5] + diag_lags, default=None)
+    figures(row="flood", rss0_kb=rss0, peak_kb=peak, rss_after_kb=rss1, settle_s=settle, rate_after_hz=r,
+            max_lag_ms=flood_max, lag_periods_ms=during[:20], quiet_max_lag_ms=quiet_max,
+            quiet_lag_periods_ms=quiet, skipped=skipped, skipped_quiet=skipped_quiet,
+            undecodable=int(d["rejected_undecodable"]) - int(d0["rejected_undecodable"]), flood_s=flood_s,
+            alive=p.alive(), step_errors=d["step_errors"], error_lines=error_lines(new_log),
+            dropped_lines=dropped_lines, log_bytes=len(new_log))
+    assert p.alive() and int(d["step_errors"]) == int(d0["step_errors"])
+    assert during and diag_lags and quiet, "no lag figures"
+    # ≤ 5 ms on an idle machine (CI); on a loaded one, ≤ 5 ms beyond the quiet window's own
+    # lag (before the patch: 268 ms and thousands of skipped steps from the node's own work)
+    assert flood_max <= 5.0 + quiet_max, f"the flood stalled steps: {during} / {diag_lags}, quiet {quiet}"
+    assert skipped <= skipped_quiet + 5, f"{skipped} steps skipped during the flood ({skipped_quiet} quiet)"
+    assert rss1 <= rss0 * 1.10, f"RSS {rss1} kB after the flood, baseline {rss0} kB"
+    # while it lasts: at most the patched assembler's budget of 4 caps per writer (64 MiB;
+    # before the patch the peak was 1 GB)
+    assert peak <= rss0 * 1.10 + 4 * MAX_SAMPLE_BYTES // 1024, f"RSS peaked at {peak} kB (baseline {rss0} kB)"
+    # refused before decoding: the node's own decoder never saw them
+    assert int(d["rejected_undecodable"]) == int(d0["rejected_undecodable"])
+    # one rate-limited line per 5 s, not one per datagram
+    assert 1 <= dropped_lines <= 2 + (time.monotonic() - t0) / 5, dropped_lines
+    assert error_lines(new_log) < 10, new_log[-3000:]
+    assert r > 500
+
+
+def rtps_datafrag(sample_size: int, sn: int = 1, frag_size: int = 1024) -> bytes:
+    """One RTPS message (a header and a DATA_FRAG submessage, RTPS 2.3 sec. 9.4.5.3) for the
+    SPDP participant reader, with fragment 1 of a sample claiming `sample_size` bytes."""
+    import struct
+
+    prefix = os.urandom(12)
+    header = b"RTPS" + bytes([2, 3, 0x01, 0x0F]) + prefix
+    spdp_reader, spdp_writer = bytes([0, 1, 0, 0xC7]), bytes([0, 1, 0, 0xC2])
+    payload = bytes([0, 3, 0, 0]) + bytes(frag_size - 4)  # PL_CDR_LE, then zeros
+    body = (struct.pack("<HH", 0, 28) + spdp_reader + spdp_writer + struct.pack("<iI", 0, sn)
+            + struct.pack("<IHHI", 1, 1, frag_size, sample_size) + payload)
+    return header + struct.pack("<BBH", 0x16, 0x01, len(body)) + body
+
+
+def test_forged_datafrag_claiming_gigabytes_is_refused(hostile):
+    """One 1 kB datagram claiming a 4 GB sample: RustDDS 0.15.1 allocated and zeroed the
+    whole claimed size on the first fragment (a single-packet memory DoS); the patched copy
+    refuses anything over the cap before allocating."""
+    import socket
+
+    from conftest import DOMAIN_ID
+
+    p, state, dg, pubs, params = hostile
+    rss0 = rss_kb(p.pid)
+    log0 = len(p.log())
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+        port = 7400 + 250 * DOMAIN_ID  # SPDP multicast port (RTPS 2.3 sec. 9.6.1.1)
+        for sn, size in enumerate([0xFFFF_FFF0, 2**31, 4 * MAX_SAMPLE_BYTES], start=1):
+            sock.sendto(rtps_datafrag(size, sn), ("239.255.0.1", port))
+            time.sleep(0.2)
+    finally:
+        sock.close()
+    wait_until(lambda: "dropping a fragmented sample" in p.log()[log0:], 10, "the oversize sample refused", proc=p)
+    time.sleep(0.5)
+    rss1 = rss_kb(p.pid)
+    r = rate(state, 0.5)
+    figures(row="forged_datafrag", rss0_kb=rss0, rss_after_kb=rss1, alive=p.alive(), rate_hz=r)
+    assert p.alive() and r > 500
+    assert rss1 <= rss0 * 1.10, f"RSS {rss0} -> {rss1} kB after a forged 4 GB DATA_FRAG"
 
 
 def test_name_collision_warned_and_refused(node_proc, rclpy_node):
@@ -463,3 +559,113 @@ def test_shm_consumer_rejects_non_finite_and_foreign_shapes():
     h.force[0] = math.inf
     with pytest.raises(m.FrameRejected):
         m.check_frame(frame)
+
+
+class ShmJointState(ctypes.Structure):
+    """`myolattice::ShmJointState_v1` (src/shm/joint_input.rs): 800 bytes, little endian."""
+
+    _fields_ = [
+        ("magic", ctypes.c_uint64),
+        ("sequence", ctypes.c_uint64),
+        ("stamp_ns", ctypes.c_int64),
+        ("count", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+        ("names", (ctypes.c_char * 32) * 16),
+        ("position", ctypes.c_double * 16),
+        ("velocity", ctypes.c_double * 16),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "myolattice::ShmJointState_v1"
+
+
+def test_shm_joint_frame_with_position_minus_1000_is_rejected(tmp_path, rclpy_node):
+    """The table's shared-memory row: a joint-state producer on `<ns>/<node>/shm_joint_state`
+    sends position -1000 rad (before: exit 1 within 1 s, "20 failed steps within 1 s"). The
+    node rejects and counts it, keeps running and follows the next good frame."""
+    import shutil
+    import subprocess
+
+    import iceoryx2 as iox2
+    from diagnostic_msgs.msg import DiagnosticArray
+    from myolattice.msg import MuscleState
+
+    from conftest import BIN, DOMAIN_ID, NodeProcess
+
+    assert ctypes.sizeof(ShmJointState) == 800
+    tag = f"myosj{os.getpid()}_"
+    root = Path(f"/tmp/{tag}iox2")
+    shutil.rmtree(root, ignore_errors=True)
+    q = qos()
+    state = Collector(rclpy_node, MuscleState, "/shmj/muscle_state", q["sensor"])
+    dg = Collector(rclpy_node, DiagnosticArray, "/diagnostics", q["reliable"])
+    p = pub = svc = node = None
+    try:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID),
+                   RUST_LOG="info,rustdds=warn,rustdds::network::udp_sender=error,ros2_client=warn")
+        p = NodeProcess([str(BIN), "node", "--config", str(ROOT / "config" / "soleus_ankle.yaml"),
+                         "--ros-args", "-r", "__ns:=/shmj", "-r", "__node:=soleus", "-p", "diagnostics_rate:=5.0",
+                         "-p", f"shm.prefix:={tag}", "-p", f"shm.root_path:={root}"], tmp_path / "shmj.log", env)
+        wait_until(lambda: len(state.msgs()) > 50, 30, "muscle_state", proc=p)
+        wait_until(lambda: "kinematic input on iceoryx2 service" in p.log(), 10, "the node's shm joint input", proc=p)
+        cfg = iox2.config.default()
+        cfg.global_cfg.prefix = iox2.FileName.new(tag)
+        cfg.global_cfg.root_path = iox2.Path.new(str(root) + "/")
+        node = (iox2.NodeBuilder.new().name(iox2.NodeName.new("hostile_joints")).config(cfg)
+                .signal_handling_mode(iox2.SignalHandlingMode.Disabled).create(iox2.ServiceType.Ipc))
+        svc = (node.service_builder(iox2.ServiceName.new("/shmj/soleus/shm_joint_state"))
+               .publish_subscribe(ShmJointState).open())
+        pub = svc.publisher_builder().create()
+        seq = [0]
+
+        def send(pos, vel=0.0):
+            js = ShmJointState()
+            js.magic = int.from_bytes(b"JOINT_V1", "little")
+            seq[0] += 1
+            js.sequence = seq[0]
+            js.stamp_ns = time.time_ns()
+            js.count = 1
+            js.names[0].value = b"ankle_angle_r"
+            js.position[0] = pos
+            js.velocity[0] = vel
+            pub.send_copy(js)
+
+        send(0.0)
+        wait_until(lambda: (lambda d: d and int(d[0].get("kinematics_accepted", "0")) > 0)(diag(dg, "shmj")),
+                   10, "the good frame accepted", proc=p)
+        d0 = diag(dg, "shmj")[0]
+        t0 = time.monotonic()
+        for _ in range(5):
+            send(-1000.0)
+            time.sleep(0.05)
+        time.sleep(1.5)
+        alive = p.alive()
+        r = rate(state, 0.5) if alive else 0.0
+        d = wait_until(lambda: (lambda x: x if x and int(x[0].get("kinematics_out_of_range", "0"))
+                                > int(d0.get("kinematics_out_of_range", "0")) else None)(diag(dg, "shmj")),
+                       5, "the -1000 rad frames counted", proc=p)[0]
+        send(0.1)
+        acc = wait_until(lambda: (lambda x: x and int(x[0]["kinematics_accepted"]) > int(d["kinematics_accepted"])
+                                  and x[0])(diag(dg, "shmj")), 5, "a good frame after the bad ones", proc=p)
+        figures(row="shm_joint_-1000", alive=alive, exit=p.proc.returncode, rate_hz=r,
+                seconds=time.monotonic() - t0, out_of_range=d["kinematics_out_of_range"],
+                step_errors=d["step_errors"], accepted_after=acc["kinematics_accepted"])
+        assert alive and r > 500, p.log()[-2000:]
+        assert int(d["step_errors"]) == int(d0["step_errors"]), "the -1000 rad angle reached the mechanics"
+        assert int(d["kinematics_out_of_range"]) - int(d0["kinematics_out_of_range"]) >= 1
+        assert "angle of joint 'ankle_angle_r'" in p.log()
+    finally:
+        pub = None
+        svc = None
+        node = None
+        if p is not None:
+            code = p.stop()
+            figures(row="shm_joint_stop", exit=code)
+        state.close()
+        dg.close()
+        subprocess.run(["rm", "-rf", str(root)], check=True, timeout=30)
+        left = [f for f in os.listdir("/dev/shm") if f.startswith(tag)]
+        for f in left:
+            Path("/dev/shm", f).unlink(missing_ok=True)
+    assert not [f for f in os.listdir("/dev/shm") if f.startswith(tag)]
