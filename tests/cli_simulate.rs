@@ -508,6 +508,15 @@ fn hostile_inputs_are_refused_quickly_naming_the_limit() {
         (vec!["volume".into(), s(&zero)], "only regular files"),
         (vec!["volume".into(), s(&big)], "--max-input-mb"),
         (vec!["volume".into(), s(&dense)], "--max-control-points"),
+        (
+            vec![
+                "fit".into(),
+                s(&zero_csv),
+                "-o".into(),
+                s(&d.join("fit.yaml")),
+            ],
+            "only regular files",
+        ),
         (fit("4294967296x4x4"), "--max-lattice"),
         (fit("200x200x200"), "--max-lattice"),
         (fit("60x60x60"), "--max-control-points"),

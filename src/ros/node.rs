@@ -277,6 +277,14 @@ struct MuscleStats {
 
 const P_TORQUES: usize = 6;
 
+/// Largest DDS sample the node accepts (bytes; issue 14, point 3): the patched RustDDS drops
+/// fragmented samples claiming more before allocating anything. The node's largest inputs are
+/// an activation array at the decoder's cap (65 536 doubles, 512 KiB, `interfaces::bounded`) and a
+/// `set_parameters` request (strings of at most 4096 bytes, `frame_id` 256): 1 MiB is twice the
+/// largest. A larger sample held in RustDDS's caches would stay there until replaced (RSS grew
+/// from 18 to 154 MB with seven 10 MB `frame_id` requests under the 16 MiB default).
+const NODE_MAX_SAMPLE_BYTES: usize = 1 << 20;
+
 /// Node-wide counters.
 #[derive(Debug, Clone, Copy, Default)]
 struct LoopStats {
@@ -481,6 +489,9 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         .map_err(|e| NodeError::Parameter(e.to_string()))?;
 
     // --- DDS ---
+    // Fragmented samples over NODE_MAX_SAMPLE_BYTES are dropped by the (patched) RustDDS
+    // before any buffer exists (vendor/README.md); MYOLATTICE_DDS_MAX_SAMPLE_BYTES overrides.
+    ros2_client::dds::rustdds::set_max_fragmented_sample_size(NODE_MAX_SAMPLE_BYTES);
     let disc = discovery_from_env(|k| std::env::var(k).ok())?;
     let mut dpb = ros2_client::dds::rustdds::DomainParticipantBuilder::new(disc.domain_id);
     if disc.localhost_only {
