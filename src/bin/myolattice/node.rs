@@ -56,7 +56,6 @@ pub fn run(args: NodeArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
-    return_large_blocks_to_the_system();
     // Parse --ros-args from the raw command line: clap only collects them.
     let raw: Vec<String> = std::env::args().skip(1).collect();
     let (_, ros_args) = myolattice::ros::args::RosArgs::split(raw)?;
@@ -79,21 +78,4 @@ pub fn run(args: NodeArgs) -> anyhow::Result<()> {
     };
     myolattice::ros::run(opts)?;
     Ok(())
-}
-
-/// glibc malloc: blocks of 1 MiB and more are mapped and unmapped on their own, and a free
-/// top of the heap over 4 MiB is given back (issue 14, point 3: memory returns to its baseline
-/// after a flood). glibc's default raises both thresholds to the largest block freed so far
-/// (up to 32 MiB), so after one 10 MB message (a `set_parameters` with a 10 MB string, a
-/// large sample reassembled by RustDDS) blocks of that size stay in the heap: RSS stayed at
-/// 49 MB after such a request, 21 MB before it. The node's own step allocates nothing, and
-/// its largest messages are far below 1 MiB, so the fixed thresholds cost nothing in steady state.
-fn return_large_blocks_to_the_system() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only changes allocator tunables; it is called before any other thread
-    // of this process (DDS, iceoryx2) exists.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, 4 << 20);
-    }
 }
