@@ -31,10 +31,11 @@ fn main() {
         let mut rng = SplitMix64::new(1000 + case as u64);
         let tc = std::time::Instant::now();
         let m = AnalyticMuscle::random(&mut rng);
+        let r = m.fit_and_compare(case as u64, [size[0], size[1], size[2]], degree, &opts);
         if std::env::var("VERBOSE").is_ok() {
-            eprintln!("case {case}: drawn in {:.2} s", tc.elapsed().as_secs_f64());
+            eprintln!("case {case}: {:.2} s", tc.elapsed().as_secs_f64());
         }
-        match m.fit_and_compare(case as u64, [size[0], size[1], size[2]], degree, &opts) {
+        match r {
             Ok(errs) => {
                 for e in errs {
                     halves += 1;

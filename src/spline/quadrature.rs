@@ -53,13 +53,17 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
 /// Adaptive Gauss–Legendre integration of `f` on [a, b] to relative tolerance `rel_tol`.
 ///
 /// Compares a 10-point rule with the sum of two 10-point rules on the halves and
-/// recurses where they disagree (at most depth 30).
+/// recurses where they disagree. The work is bounded whatever `rel_tol` is: it is raised
+/// to at least 8 ε, a piece is accepted once its two estimates agree to within their
+/// round-off, recursion stops at depth 30 and at most 2¹³ pieces are bisected per call.
 ///
 /// # Examples
 /// ```
 /// use myolattice::spline::integrate_adaptive;
 /// let v = integrate_adaptive(|x: f64| x.sin(), 0.0, std::f64::consts::PI, 1e-12);
 /// assert!((v - 2.0).abs() < 1e-12);
+/// let v = integrate_adaptive(|x: f64| x.sin(), 0.0, std::f64::consts::PI, 0.0);
+/// assert!((v - 2.0).abs() < 1e-14);
 /// ```
 pub fn integrate_adaptive(f: impl Fn(f64) -> f64, a: f64, b: f64, rel_tol: f64) -> f64 {
     let (x, w) = gauss_legendre(10);
@@ -79,16 +83,31 @@ pub fn integrate_adaptive(f: impl Fn(f64) -> f64, a: f64, b: f64, rel_tol: f64) 
         whole: f64,
         tol: f64,
         depth: u32,
+        budget: &mut usize,
     ) -> f64 {
         let m = 0.5 * (a + b);
         let (l, r) = (rule(a, m), rule(m, b));
-        if depth >= 30 || (l + r - whole).abs() <= tol {
+        let err = (l + r - whole).abs();
+        if depth >= 30
+            || *budget == 0
+            || err <= tol
+            || err <= 64.0 * f64::EPSILON * (l.abs() + r.abs())
+            || !err.is_finite()
+        {
             return l + r;
         }
-        recurse(rule, a, m, l, 0.5 * tol, depth + 1) + recurse(rule, m, b, r, 0.5 * tol, depth + 1)
+        *budget -= 1;
+        recurse(rule, a, m, l, 0.5 * tol, depth + 1, budget)
+            + recurse(rule, m, b, r, 0.5 * tol, depth + 1, budget)
     }
+    let rel_tol = if rel_tol >= 8.0 * f64::EPSILON {
+        rel_tol
+    } else {
+        8.0 * f64::EPSILON
+    };
     let tol = rel_tol * whole.abs().max(f64::MIN_POSITIVE);
-    recurse(&rule, a, b, whole, tol, 0)
+    let mut budget = 1usize << 13;
+    recurse(&rule, a, b, whole, tol, 0, &mut budget)
 }
 
 #[cfg(test)]
@@ -109,5 +128,19 @@ mod tests {
                 assert!((num - exact).abs() < 1e-13, "n={n} deg={deg}");
             }
         }
+    }
+
+    #[test]
+    fn tolerance_below_round_off_terminates() {
+        use std::cell::Cell;
+        let calls = Cell::new(0usize);
+        let f = |x: f64| {
+            calls.set(calls.get() + 1);
+            (x - 1.0 / 3.0).abs().sqrt()
+        };
+        let v = integrate_adaptive(f, 0.0, 1.0, 0.0);
+        let exact = 2.0 / 3.0 * ((1.0f64 / 3.0).powf(1.5) + (2.0f64 / 3.0).powf(1.5));
+        assert!((v - exact).abs() < 1e-9, "{v} vs {exact}");
+        assert!(calls.get() <= 10 + 20 * (2 * (1 << 13) + 1), "{}", calls.get());
     }
 }
