@@ -132,11 +132,10 @@ fn family_has_clusters_gaps_and_varied_layers() {
 }
 
 #[test]
-#[ignore = "issue 13 open: issue13_muscle()'s search finds no valid 22-34 deg wedge shape yet"]
 fn wedge_truth_is_thin_and_closed_form_volume_checks_out() {
     let m = issue13_muscle();
     let half = &m.halves[0];
-    assert!((0.03..0.05).contains(&m.wedge_ratio), "{}", m.wedge_ratio);
+    assert!((0.035..0.045).contains(&m.wedge_ratio), "{}", m.wedge_ratio);
     // closed-form volume against a brute-force integral of the analytic det J
     let n = 24;
     let mut v = 0.0;
@@ -149,6 +148,9 @@ fn wedge_truth_is_thin_and_closed_form_volume_checks_out() {
         }
     }
     v /= (n * n * n) as f64;
+    // (fibre, s, z) is left-handed for this side: det J has one sign, that of the centre
+    let centre = half.det_j(0.5, 0.5, 0.5).unwrap();
+    let v = v * centre.signum();
     let exact = half.volume().unwrap();
     assert!((v - exact).abs() < 2e-3 * exact, "{v} vs {exact}");
     // pennation rises from 22° to 34° along the muscle (at the deep aponeurosis, z = W/2)
@@ -165,7 +167,6 @@ fn wedge_truth_is_thin_and_closed_form_volume_checks_out() {
 /// The issue's failing case: refused everywhere before; must now fit on every lattice
 /// from 4x4x4 to 8x12x6 at degrees 1–3.
 #[test]
-#[ignore = "issue 13 open: issue13_muscle()'s search finds no valid 22-34 deg wedge shape yet"]
 fn issue13_failing_case_fits_across_lattices_and_degrees() {
     let m = issue13_muscle();
     let set = issue13_digitised(13);
@@ -223,7 +224,6 @@ fn issue13_failing_case_fits_across_lattices_and_degrees() {
 }
 
 #[test]
-#[ignore = "issue 13 open: builds on issue13_muscle(), which finds no valid shape yet"]
 fn reversed_fibre_is_diagnosed_by_layer_fibre_and_rows() {
     let m = issue13_muscle();
     let mut set = m.digitised(5).remove(0);

@@ -525,11 +525,21 @@ impl Cvsf {
             detail,
         };
         // merge tolerance: given noise, else only exact duplicates for the estimate
+        // one chord-length scale for the region (its mean fibre polyline length)
+        let scale = {
+            let lens: Vec<f64> = set
+                .layers
+                .iter()
+                .flat_map(|l| &l.fibres)
+                .map(|f| f.polyline_length())
+                .collect();
+            lens.iter().sum::<f64>() / lens.len().max(1) as f64
+        };
         let build = |tol: f64| -> Result<Vec<(FibreSmoother, Vec<usize>)>, CvsfError> {
             let mut out = Vec::with_capacity(set.fibre_count());
             for layer in &set.layers {
                 for fib in &layer.fibres {
-                    let (pts, node_of) = merge_close(&fib.points, tol);
+                    let (params, pts, node_of) = merge_projected(&fib.points, tol);
                     if pts.len() < 2 {
                         return Err(bad(
                             layer.id,
@@ -545,7 +555,7 @@ impl Cvsf {
                             ),
                         ));
                     }
-                    let sm = FibreSmoother::new(&pts)
+                    let sm = FibreSmoother::with_params(&params, &pts, Some(scale))
                         .ok_or_else(|| bad(layer.id, fib.id, String::new()))?;
                     out.push((sm, node_of));
                 }
@@ -989,40 +999,73 @@ pub fn summarise_dets(dets: &[f64], n: usize) -> DetCheck {
     }
 }
 
-/// Merges runs of consecutive points closer than `tol` to their running mean;
-/// returns the merged points and the node of every input point.
-fn merge_close(points: &[Vector3<f64>], tol: f64) -> (Vec<Vector3<f64>>, Vec<usize>) {
-    let mut out: Vec<Vector3<f64>> = Vec::with_capacity(points.len());
-    let mut count: Vec<usize> = Vec::with_capacity(points.len());
-    let mut node_of = Vec::with_capacity(points.len());
+/// The points of a noisy fibre ordered and merged along its direction: each point's
+/// parameter is its projection on the fibre's principal axis (the leading eigenvector of
+/// the points' covariance, oriented from the first point to the last), points are sorted
+/// by it, and runs whose parameters lie within `tol` of the run's mean are averaged into
+/// one node. Returns the node parameters (m, strictly increasing), the node positions and
+/// the node of every input point. Chord length would count every zig-zag of the noise as
+/// progress along the fibre and keep a point that noise moved backwards behind its
+/// successor, which bends the smoothing spline; the projection cannot.
+fn merge_projected(points: &[Vector3<f64>], tol: f64) -> (Vec<f64>, Vec<Vector3<f64>>, Vec<usize>) {
+    let n = points.len();
+    let mean = points.iter().sum::<Vector3<f64>>() / n.max(1) as f64;
+    let mut cov = Matrix3::zeros();
     for p in points {
-        if let Some(last) = out.last_mut() {
-            if (p - *last).norm() < tol {
-                let c = count.last_mut().expect("same length");
-                *last = (*last * *c as f64 + p) / (*c + 1) as f64;
+        let d = p - mean;
+        cov += d * d.transpose();
+    }
+    let eig = cov.symmetric_eigen();
+    let imax = (0..3)
+        .max_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
+        .unwrap_or(0);
+    let mut axis: Vector3<f64> = eig.eigenvectors.column(imax).into_owned();
+    if n >= 2 && axis.dot(&(points[n - 1] - points[0])) < 0.0 {
+        axis = -axis;
+    }
+    let tau: Vec<f64> = points.iter().map(|p| (p - points[0]).dot(&axis)).collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| tau[a].total_cmp(&tau[b]));
+    let mut params: Vec<f64> = Vec::with_capacity(n);
+    let mut out: Vec<Vector3<f64>> = Vec::with_capacity(n);
+    let mut count: Vec<usize> = Vec::with_capacity(n);
+    let mut node_of = vec![0usize; n];
+    for &i in &order {
+        if let (Some(t), Some(p), Some(c)) = (params.last_mut(), out.last_mut(), count.last_mut()) {
+            if tau[i] - *t < tol.max(COINCIDENT_TOLERANCE) {
+                let k = *c as f64;
+                *t = (*t * k + tau[i]) / (k + 1.0);
+                *p = (*p * k + points[i]) / (k + 1.0);
                 *c += 1;
-                node_of.push(out.len() - 1);
+                node_of[i] = out.len() - 1;
                 continue;
             }
         }
-        out.push(*p);
+        params.push(tau[i]);
+        out.push(points[i]);
         count.push(1);
-        node_of.push(out.len() - 1);
+        node_of[i] = out.len() - 1;
     }
-    if out.len() < 2 && points.len() >= 2 {
-        // a fibre shorter than the tolerance: keep its two halves apart
-        let h = points.len().div_ceil(2);
-        let mean = |p: &[Vector3<f64>]| p.iter().sum::<Vector3<f64>>() / p.len() as f64;
-        let a = mean(&points[..h]);
-        let b = mean(&points[h..]);
-        if (b - a).norm() > COINCIDENT_TOLERANCE {
-            return (
-                vec![a, b],
-                (0..points.len()).map(|i| usize::from(i >= h)).collect(),
-            );
+    if out.len() < 2 && n >= 2 {
+        // a fibre shorter than the tolerance: keep its two halves (along the axis) apart
+        let h = n.div_ceil(2);
+        let (lo, hi) = order.split_at(h);
+        let avg = |idx: &[usize]| {
+            (
+                idx.iter().map(|&i| tau[i]).sum::<f64>() / idx.len() as f64,
+                idx.iter().map(|&i| points[i]).sum::<Vector3<f64>>() / idx.len() as f64,
+            )
+        };
+        let ((ta, a), (tb, b)) = (avg(lo), avg(hi));
+        if tb > ta && (b - a).norm() > COINCIDENT_TOLERANCE {
+            let mut node_of = vec![0usize; n];
+            for &i in hi {
+                node_of[i] = 1;
+            }
+            return (vec![ta, tb], vec![a, b], node_of);
         }
     }
-    (out, node_of)
+    (params, out, node_of)
 }
 
 /// Spline over ṽ of the fibre points of a layer at `u`, and of their ũ-derivatives.

@@ -19,8 +19,8 @@ use nalgebra::{DMatrix, Vector3};
 use super::cubic::CubicSpline3;
 
 /// Range of the dimensionless smoothing parameter searched (log-spaced).
-const LOG_LAMBDA: (f64, f64) = (-12.0, 6.0);
-const GRID: usize = 73;
+const LOG_LAMBDA: (f64, f64) = (-12.0, 9.0);
+const GRID: usize = 85;
 
 /// One fibre prepared for smoothing: the spectral decomposition of its penalty.
 #[derive(Debug, Clone)]
@@ -46,6 +46,15 @@ impl FibreSmoother {
     /// assert!(line.values().iter().all(|p| p.y.abs() < 0.05));
     /// ```
     pub fn new(y: &[Vector3<f64>]) -> Option<Self> {
+        Self::with_scale(y, None)
+    }
+
+    /// As [`FibreSmoother::new`], with the chord length of the penalty divided by a common
+    /// `scale` (m) instead of the fibre's own length. With one scale for all fibres of a
+    /// region, one λ is one bending stiffness in physical units: a fibre of length `L`
+    /// is smoothed as with `λ (scale/L)³` in its own normalised parameter, so short
+    /// fibres (whose directions noise disturbs most) are smoothed more.
+    pub fn with_scale(y: &[Vector3<f64>], scale: Option<f64>) -> Option<Self> {
         let n = y.len();
         if n < 2 {
             return None;
@@ -59,7 +68,19 @@ impl FibreSmoother {
             }
             t.push(t[t.len() - 1] + d);
         }
-        let total = t[n - 1];
+        Self::with_params(&t, y, scale)
+    }
+
+    /// A smoother over given parameters `t` (m, strictly increasing, e.g. the points'
+    /// projections on the fibre's direction) with the penalty's parameter divided by
+    /// `scale` (the span of `t` if `None`); `None` if degenerate.
+    pub fn with_params(t: &[f64], y: &[Vector3<f64>], scale: Option<f64>) -> Option<Self> {
+        let n = y.len();
+        if n < 2 || t.len() != n || !t.windows(2).all(|w| w[1] > w[0]) || !t[0].is_finite() {
+            return None;
+        }
+        let t = t.to_vec();
+        let total = t[n - 1] - t[0];
         if n == 2 {
             return Some(Self {
                 t,
@@ -69,7 +90,8 @@ impl FibreSmoother {
                 z: y.to_vec(),
             });
         }
-        let tn: Vec<f64> = t.iter().map(|x| x / total).collect();
+        let scale = scale.filter(|s| *s > 0.0 && s.is_finite()).unwrap_or(total);
+        let tn: Vec<f64> = t.iter().map(|x| (x - t[0]) / scale).collect();
         let (mu, v) = spectral_penalty(&tn)?;
         let z = (0..n)
             .map(|c| {

@@ -712,82 +712,71 @@ fn digitise_half(
 }
 
 /// The issue-13 failing case: unipennate, pennation 22° → 34° along the muscle, deep
-/// aponeurosis curved across its width, a thin wedge corner (true det J ≈ 4 % of the
-/// centre), layers of 9–12 fibres, 6–10 points per fibre at irregular spacing with
-/// clustered points (13 µm and 74 µm apart, then a long gap), 0.2 mm noise.
+/// aponeurosis curved across its width (3 mm sag over 30 mm), a thin wedge corner (true
+/// det J 4.0 % of the centre), layers of 9–12 fibres, 6–10 points per fibre at irregular
+/// spacing with clustered points (13 µm and 74 µm apart, then a long gap), 0.2 mm noise.
 ///
-/// # Panics
-/// Today its search finds no valid shape in its parameter ranges and panics ("no issue-13
-/// muscle found"); issue 13 stays open until it does (its tests are ignored meanwhile).
+/// Built constructively: extent 100 mm, width 30 mm, superficial aponeurosis
+/// `y = g(z) + φ(z) (h₀ + 0.28 x)` with `φ` from 0.5 (at z = 0) to 1. Its slope (at most
+/// 15.6°) stays below the smallest fibre angle (22°), so every fibre meets it at 5.8° or
+/// more, and `t α' < sin α` everywhere (fibres fan but never cross), so det J > 0 on the
+/// whole cube. The thin corner is `(s, z) = (0, 0)`, where the thickness `φ h₀` is smallest;
+/// `h₀` is found by bisection so that the smallest det J on a 9³ grid of the parameter cube
+/// (faces, edges and corners included) is 4.0 % of the centre value (`h₀` ≈ 0.89 mm:
+/// corner fibres ≈ 1.8 mm long, centre fibres ≈ 39 mm, the longest ≈ 88 mm).
 ///
 /// # Examples
-/// ```no_run
+/// ```
 /// let m = myolattice::architecture::synthetic::issue13_muscle();
-/// assert!(m.wedge_ratio > 0.03 && m.wedge_ratio < 0.05, "{}", m.wedge_ratio);
+/// assert!((m.wedge_ratio - 0.04).abs() < 1e-3, "{}", m.wedge_ratio);
 /// ```
 pub fn issue13_muscle() -> AnalyticMuscle {
-    // A deterministic search (fixed seed) over the free shape parameters for the first
-    // valid block with these angles whose thinnest corner has det J 3.5–4.5 % of the centre.
-    let mut rng = SplitMix64::new(13);
     let (a0, a1) = (22f64.to_radians(), 34f64.to_radians());
-    let width = 0.03;
-    for _ in 0..1_000_000 {
-        let extent = rng.range(0.06, 0.12);
-        let hc = rng.range(0.03, 0.06) * 28f64.to_radians().sin();
-        let rho = rng.range(0.1, 0.3);
-        let (y0, ym, y1) = (hc * rho, hc, hc * (1.0 + rng.range(0.0, 0.3)));
-        let q = 2.0 * (y0 - 2.0 * ym + y1) / (extent * extent);
-        let k = (y1 - y0) / extent - q * extent;
-        let half = PennateHalf {
-            extent,
-            width,
-            alpha: (a0, a1),
-            thickness: (y0, k, q),
-            phi: (rho, 1.0),
-            deep_curvature: 0.003 / (0.5 * width).powi(2),
-            side: 1.0,
-        };
-        let Some(centre) = half.det_j(0.5, 0.5, 0.5) else {
-            continue;
-        };
-        let g: Vec<f64> = (0..9).map(|i| i as f64 / 8.0).collect();
-        let mut ratio = f64::INFINITY;
-        let mut ok = true;
-        'grid: for &u in &g {
-            for &v in &g {
-                for &w in &g {
-                    match half.det_j(u, v, w) {
-                        Some(d) if d > 0.0 => ratio = ratio.min(d / centre),
-                        _ => {
-                            ok = false;
-                            break 'grid;
-                        }
-                    }
+    let (extent, width, slope, phi0) = (0.10, 0.03, 0.28, 0.5);
+    let half = |h0: f64| PennateHalf {
+        extent,
+        width,
+        alpha: (a0, a1),
+        thickness: (h0, slope, 0.0),
+        phi: (phi0, 1.0),
+        deep_curvature: 0.003 / (0.5 * width).powi(2),
+        side: 1.0,
+    };
+    let grid: Vec<f64> = (0..9).map(|i| i as f64 / 8.0).collect();
+    let ratio = |h: &PennateHalf| -> f64 {
+        let centre = h.det_j(0.5, 0.5, 0.5).expect("centre fibre ends");
+        let mut r = f64::INFINITY;
+        for &u in &grid {
+            for &v in &grid {
+                for &w in &grid {
+                    r = r.min(h.det_j(u, v, w).expect("every fibre ends") / centre);
                 }
             }
         }
-        let ends_ok = g.iter().all(|&v| {
-            g.iter().all(|&w| {
-                half.pennation_end(v * extent, w * width)
-                    .is_some_and(|p| p > 4f64.to_radians())
-            })
-        });
-        if !(ok && ends_ok && (0.035..=0.045).contains(&ratio) && half.volume().is_some()) {
-            continue;
+        r
+    };
+    // the ratio grows with h₀: bisection on [0.1 mm, 10 mm]
+    let (mut lo, mut hi) = (1e-4, 1e-2);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if ratio(&half(mid)) < 0.04 {
+            lo = mid;
+        } else {
+            hi = mid;
         }
-        return AnalyticMuscle {
-            halves: vec![half],
-            digitise: vec![FamilyDigitise {
-                fibres_per_layer: vec![9, 11, 10, 12, 9, 11, 10],
-                points: (6, 10),
-                noise_sd: 0.2e-3,
-                cluster_probability: 0.5,
-                gap_probability: 0.5,
-            }],
-            wedge_ratio: ratio,
-        };
     }
-    panic!("no issue-13 muscle found");
+    let h = half(0.5 * (lo + hi));
+    AnalyticMuscle {
+        halves: vec![h],
+        digitise: vec![FamilyDigitise {
+            fibres_per_layer: vec![9, 11, 10, 12, 9, 11, 10],
+            points: (6, 10),
+            noise_sd: 0.2e-3,
+            cluster_probability: 0.5,
+            gap_probability: 0.5,
+        }],
+        wedge_ratio: ratio(&h),
+    }
 }
 
 /// The issue's named fibre: points 13 µm and 74 µm apart followed by a 31 mm gap, on
