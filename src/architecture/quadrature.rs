@@ -171,7 +171,10 @@ mod tests {
             let v = integrate_adaptive(f, 0.0, 1.0, &[], tol);
             // the bump's tails beyond [0, 1] are below 1e-60
             let exact = 1.0 + 1e3 * 0.05 * std::f64::consts::PI.sqrt();
-            assert!((v - exact).abs() < 1e-12 * exact, "tol {tol}: {v} vs {exact}");
+            assert!(
+                (v - exact).abs() < 1e-12 * exact,
+                "tol {tol}: {v} vs {exact}"
+            );
             assert!(
                 calls.get() <= 20 * (2 * MAX_SUBDIVISIONS + 2) + 20,
                 "tol {tol}: {} evaluations",

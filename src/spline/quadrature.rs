@@ -141,6 +141,10 @@ mod tests {
         let v = integrate_adaptive(f, 0.0, 1.0, 0.0);
         let exact = 2.0 / 3.0 * ((1.0f64 / 3.0).powf(1.5) + (2.0f64 / 3.0).powf(1.5));
         assert!((v - exact).abs() < 1e-9, "{v} vs {exact}");
-        assert!(calls.get() <= 10 + 20 * (2 * (1 << 13) + 1), "{}", calls.get());
+        assert!(
+            calls.get() <= 10 + 20 * (2 * (1 << 13) + 1),
+            "{}",
+            calls.get()
+        );
     }
 }
