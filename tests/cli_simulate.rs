@@ -154,7 +154,15 @@ fn constant_with_bag_writes_outputs_and_counts() {
     let steps = check_bag(&bag, &out);
     assert_eq!(steps, 50, "0.05 s at the default 1 ms step");
     let info = metadata(&bag);
-    assert_eq!(info["message_count"].as_u64(), Some(250));
+    // five state topics per step, plus the one model_info at the start
+    assert_eq!(info["message_count"].as_u64(), Some(50 * 5 + 1));
+    let model_info = BagReader::open(&bag)
+        .unwrap()
+        .decode::<myolattice::interfaces::myolattice::ModelInfo>("/model_info")
+        .unwrap();
+    assert_eq!(model_info.len(), 1, "one model_info");
+    assert_eq!(model_info[0].0, 0, "model_info at the bag's start");
+    assert_eq!(model_info[0].1.source, "bundled:soleus");
     // The applied excitation is recorded: 0.5 for every group, every step.
     let acts = BagReader::open(&bag)
         .unwrap()

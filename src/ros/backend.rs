@@ -77,8 +77,30 @@ pub trait MuscleBackend: Send {
 
 /// Builds a [`ModelInfo`] message (header left default) from a backend.
 pub fn model_info(b: &dyn MuscleBackend, state_rate: f64, marker_rate: f64) -> ModelInfo {
-    let info = b.info();
-    let s = b.state();
+    model_info_from(
+        b.info(),
+        b.state(),
+        b.group_names(),
+        |f| b.fibre_group(f),
+        b.dt(),
+        state_rate,
+        marker_rate,
+    )
+}
+
+/// Builds a [`ModelInfo`] message (header left default) from its parts: the static facts,
+/// a state (for sizes, degrees and the fibre count), the group names, the group of each
+/// fibre and the time step. [`model_info`] and offline recorders share it, so a bag's
+/// `model_info` is the node's.
+pub fn model_info_from(
+    info: BackendInfo,
+    s: &MuscleState,
+    group_names: &[String],
+    fibre_group: impl Fn(usize) -> usize,
+    dt: f64,
+    state_rate: f64,
+    marker_rate: f64,
+) -> ModelInfo {
     let u32_of = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
     let [ku, kv, kw] = info.knots;
     ModelInfo {
@@ -91,14 +113,14 @@ pub fn model_info(b: &dyn MuscleBackend, state_rate: f64, marker_rate: f64) -> M
         knots_u: ku,
         knots_v: kv,
         knots_w: kw,
-        group_names: b.group_names().to_vec(),
+        group_names: group_names.to_vec(),
         fibre_group: (0..s.fibres.len())
-            .map(|i| u32_of(b.fibre_group(i)))
+            .map(|i| u32_of(fibre_group(i)))
             .collect(),
         aponeuroses: info.aponeuroses,
         rest_volume: info.rest_volume,
         rest_muscle_tendon_length: info.rest_muscle_tendon_length,
-        dt: b.dt(),
+        dt,
         state_rate,
         marker_rate,
     }

@@ -17,3 +17,4 @@ mod real;
 pub mod settings;
 
 pub use node::{run, NodeError, NodeRunOptions};
+pub use real::model_info_of;

@@ -2,6 +2,7 @@
 //! that calls the mechanics API.
 
 use super::backend::{BackendError, BackendInfo, MuscleBackend};
+use crate::interfaces::myolattice::ModelInfo;
 use crate::mechanics::{MechanicsConfig, Muscle, MuscleState};
 use crate::model::MuscleModel;
 use nalgebra::Vector3;
@@ -37,8 +38,19 @@ pub fn build(
         }
     };
     let muscle = Muscle::new(&model, &config).map_err(|e| BackendError::Muscle(e.to_string()))?;
+    let info = backend_info(&model, &muscle, source);
+    Ok(Box::new(RealMuscle {
+        muscle,
+        info,
+        saved: None,
+    }))
+}
+
+/// The static facts of a real muscle built from `model` (`source`: its file path, or
+/// `bundled:soleus`).
+fn backend_info(model: &MuscleModel, muscle: &Muscle, source: String) -> BackendInfo {
     let k = model.solid.knots();
-    let info = BackendInfo {
+    BackendInfo {
         name: model.name.clone(),
         format_version: crate::model::FORMAT_VERSION.to_string(),
         source,
@@ -51,12 +63,32 @@ pub fn build(
         rest_volume: muscle.state().rest_volume,
         rest_muscle_tendon_length: muscle.rest_muscle_tendon_length(),
         model_hash: crate::shm::fnv1a64(model.to_yaml_string().as_bytes()),
-    };
-    Ok(Box::new(RealMuscle {
-        muscle,
+    }
+}
+
+/// The `model_info` message the node would publish for `muscle` (built from `model`, with
+/// `source` its file path or `bundled:soleus`), header left default. Used by offline runs
+/// (`simulate --bag`) so their bags carry the same message as the node's latched topic.
+///
+/// The muscle should be at rest (as right after [`Muscle::new`]): sizes, degrees and fibre
+/// count are read from its state.
+pub fn model_info_of(
+    model: &MuscleModel,
+    muscle: &Muscle,
+    source: String,
+    state_rate: f64,
+    marker_rate: f64,
+) -> ModelInfo {
+    let info = backend_info(model, muscle, source);
+    super::backend::model_info_from(
         info,
-        saved: None,
-    }))
+        muscle.state(),
+        muscle.group_names(),
+        |f| muscle.fibre_group(f),
+        muscle.dt(),
+        state_rate,
+        marker_rate,
+    )
 }
 
 impl MuscleBackend for RealMuscle {
@@ -118,5 +150,21 @@ impl MuscleBackend for RealMuscle {
             }
             None => false,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn offline_model_info_is_the_nodes() {
+        let model = MuscleModel::bundled_soleus();
+        let backend = build(model.clone(), "bundled:soleus".into(), None).unwrap();
+        let node = super::super::backend::model_info(&*backend, 1000.0, 0.0);
+        let muscle = Muscle::new(&model, &MechanicsConfig::default()).unwrap();
+        let offline = model_info_of(&model, &muscle, "bundled:soleus".into(), 1000.0, 0.0);
+        assert_eq!(offline, node);
+        assert_eq!(offline.fibre_group.len(), model.solid.size()[1] * model.solid.size()[2]);
     }
 }

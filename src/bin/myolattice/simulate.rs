@@ -479,6 +479,17 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
         ),
         None => None,
     };
+    // The bag describes itself: one `model_info` at its start, the message the node
+    // latches (every step is recorded, so the state rate is 1/dt; a bag has no markers).
+    if let Some(r) = recorder.as_mut() {
+        let source = a
+            .model
+            .as_ref()
+            .map_or_else(|| "bundled:soleus".to_string(), |p| p.display().to_string());
+        let info = myolattice::ros::model_info_of(&model, &muscle, source, 1.0 / muscle.dt(), 0.0);
+        r.record_model_info(&info)
+            .map_err(|e| anyhow::anyhow!("cannot write model_info to the bag: {e}"))?;
+    }
     let create = |name: &str| -> Result<Named> {
         let p = a.output.join(name);
         Ok(Named {
