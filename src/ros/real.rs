@@ -165,6 +165,9 @@ mod tests {
         let muscle = Muscle::new(&model, &MechanicsConfig::default()).unwrap();
         let offline = model_info_of(&model, &muscle, "bundled:soleus".into(), 1000.0, 0.0);
         assert_eq!(offline, node);
-        assert_eq!(offline.fibre_group.len(), model.solid.size()[1] * model.solid.size()[2]);
+        assert_eq!(
+            offline.fibre_group.len(),
+            model.solid.size()[1] * model.solid.size()[2]
+        );
     }
 }
