@@ -10,6 +10,9 @@
 //!   small tmpfs in a private mount namespace (`unshare --mount`; skipped with
 //!   a message where that is not permitted), and on a read-only tmpfs.
 
+#[path = "support/require.rs"]
+mod require;
+
 use std::fs::File;
 use std::io::{self, Read, Seek, SeekFrom, Write};
 use std::path::Path;
@@ -448,14 +451,20 @@ fn can_mount(tmp: &Path) -> bool {
     match out {
         Ok(o) if o.status.success() => true,
         Ok(o) => {
-            eprintln!(
-                "SKIP: cannot mount a private tmpfs (unshare --mount): {}",
-                String::from_utf8_lossy(&o.stderr).trim()
+            require::missing(
+                "bag fault test",
+                &format!(
+                    "cannot mount a private tmpfs (unshare --mount): {}",
+                    String::from_utf8_lossy(&o.stderr).trim()
+                ),
             );
             false
         }
         Err(e) => {
-            eprintln!("SKIP: unshare/timeout not available: {e}");
+            require::missing(
+                "bag fault test",
+                &format!("unshare/timeout not available: {e}"),
+            );
             false
         }
     }

@@ -3,6 +3,9 @@
 //! MYOLATTICE_PYTHON or .venv/bin/python) with rosbags and mcap-ros2-support;
 //! replay a bag written by rosbags; crash safety.
 
+#[path = "support/require.rs"]
+mod require;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -219,7 +222,10 @@ fn recorded_states_decode_exactly() {
 
     // Independent readers.
     let Some(py) = python() else {
-        eprintln!("SKIP python cross-check: no Python with rosbags + mcap-ros2-support (MYOLATTICE_PYTHON or .venv)");
+        require::missing(
+            "recorded_states_decode_exactly (python cross-check)",
+            "no Python with rosbags + mcap-ros2-support (MYOLATTICE_PYTHON or .venv)",
+        );
         return;
     };
     let csv = tmp.path().join("csv");
@@ -378,7 +384,10 @@ fn activation_and_emg_from_a_bag() {
 #[test]
 fn rosbags_written_bag_replays() {
     let Some(py) = python() else {
-        eprintln!("SKIP: no Python with rosbags (MYOLATTICE_PYTHON or .venv)");
+        require::missing(
+            "rosbags_written_bag_replays",
+            "no Python with rosbags (MYOLATTICE_PYTHON or .venv)",
+        );
         return;
     };
     let tmp = tempfile::tempdir().unwrap();
@@ -496,15 +505,24 @@ fn full_disk_gives_a_clear_error() {
         .args(["-m", "sh", "-c", &script])
         .env("MYOLATTICE_ENOSPC_DIR", mnt.path())
         .output();
-    let Ok(out) = out else {
-        eprintln!("SKIP: unshare not available");
-        return;
+    let out = match out {
+        Ok(out) => out,
+        Err(e) => {
+            require::missing(
+                "full_disk_gives_a_clear_error",
+                &format!("unshare not available: {e}"),
+            );
+            return;
+        }
     };
     let stdout = String::from_utf8_lossy(&out.stdout);
     if !out.status.success() && !stdout.contains("running 1 test") {
-        eprintln!(
-            "SKIP: cannot mount a private tmpfs here: {}",
-            String::from_utf8_lossy(&out.stderr)
+        require::missing(
+            "full_disk_gives_a_clear_error",
+            &format!(
+                "cannot mount a private tmpfs here: {}",
+                String::from_utf8_lossy(&out.stderr)
+            ),
         );
         return;
     }

@@ -60,6 +60,9 @@
 //! θ settles above θa. Also τ / (r·|F|) = 0.997 (the wrench is the whole insertion force, the
 //! torque uses its component along the line of action), checked within 5 %.
 
+#[path = "support/require.rs"]
+mod require;
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
@@ -155,20 +158,6 @@ fn equilibrium(tau_a: f64, tau_b: f64) -> f64 {
 }
 
 // ---------------------------------------------------------------- processes and DDS
-
-/// Only inside the isolated loopback-only namespace (scripts/netns-run).
-fn isolated() -> bool {
-    let Ok(t) = std::fs::read_to_string("/proc/self/net/dev") else {
-        return false;
-    };
-    let ifs: Vec<&str> = t
-        .lines()
-        .skip(2)
-        .filter_map(|l| l.split(':').next())
-        .map(str::trim)
-        .collect();
-    ifs == ["lo"]
-}
 
 /// The two modes share two cores with the node: never run them at the same time.
 static SERIAL: Mutex<()> = Mutex::new(());
@@ -599,6 +588,10 @@ struct Figures {
     step_delay_ms: f64,
     loop_age_ms: Option<f64>,
     torque_over_rf: Option<f64>,
+    /// Highest θ of the closed loop (rad).
+    peak: f64,
+    /// Time (s) of the closed loop to first cover 90 % of the deflection θ* − θa.
+    rise_90: f64,
 }
 
 fn mean_sd(x: &[f64]) -> (f64, f64) {
@@ -870,6 +863,7 @@ fn run_experiment(label: &str, link: &mut dyn JointLink, ctx: &mut Ctx) -> Figur
     let settle_time = settled_after(tolerance);
     let settle_fine = settled_after(0.1f64.to_radians());
     let peak = hist.iter().map(|h| h.1).fold(f64::MIN, f64::max);
+    let rise_90 = first_reaching(&hist.iter().map(|h| h.1).collect::<Vec<_>>(), theta_star);
     ages.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let loop_age_ms = (!ages.is_empty()).then(|| ages[ages.len() / 2]);
     let torque_over_rf = (!forces.is_empty()).then(|| {
@@ -958,7 +952,36 @@ fn run_experiment(label: &str, link: &mut dyn JointLink, ctx: &mut Ctx) -> Figur
         step_delay_ms: delay * 1e3,
         loop_age_ms,
         torque_over_rf,
+        peak,
+        rise_90,
     }
+}
+
+/// Time (s, ticks of `DT`) at which a closed-loop angle series from θa first covers 90 % of
+/// the way to `theta_star`.
+fn first_reaching(theta: &[f64], theta_star: f64) -> f64 {
+    let target = THETA_A + 0.9 * (theta_star - THETA_A);
+    theta
+        .iter()
+        .position(|&t| t >= target)
+        .map_or(f64::INFINITY, |i| (i + 1) as f64 * DT)
+}
+
+/// The closed loop predicted with a muscle of no dynamics of its own: τ(θ) the straight line
+/// through the two clamped torques, the same ankle and integrator, from θa at rest for 5 s.
+/// Returns the angle series.
+fn quasi_static_loop(tau_a: f64, tau_b: f64) -> Vec<f64> {
+    let tau = |th: f64| tau_a + (tau_b - tau_a) * (th - THETA_A) / (THETA_B - THETA_A);
+    let mut ankle = Ankle {
+        theta: THETA_A,
+        omega: 0.0,
+    };
+    (0..5000)
+        .map(|_| {
+            ankle.step(tau(ankle.theta), DT);
+            ankle.theta
+        })
+        .collect()
 }
 
 /// The toy's mechanics config: tendon mode, one joint with a constant moment arm.
@@ -1012,8 +1035,11 @@ fn node_args(config: &Path, ns: &str, shm: Option<(&str, &Path)>) -> Vec<String>
 
 #[test]
 fn closed_loop_over_dds() {
-    if !isolated() {
-        eprintln!("skipped: run inside scripts/netns-run");
+    if !require::isolated_netns() {
+        require::missing(
+            "closed_loop_over_dds",
+            "not inside the isolated network namespace: run inside scripts/netns-run",
+        );
         return;
     }
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -1046,9 +1072,12 @@ fn closed_loop_over_dds() {
 
 #[test]
 fn closed_loop_over_shared_memory() {
-    if !isolated() {
+    if !require::isolated_netns() {
         // the excitation still goes over DDS
-        eprintln!("skipped: run inside scripts/netns-run");
+        require::missing(
+            "closed_loop_over_shared_memory",
+            "not inside the isolated network namespace: run inside scripts/netns-run",
+        );
         return;
     }
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -1126,4 +1155,39 @@ fn closed_loop_in_process_reference() {
     };
     let f = run_experiment("in-process", &mut link, &mut ctx);
     eprintln!("[in-process] figures: {f:?}");
+    // run_experiment checked the settled angle against the statics. The transient against a
+    // prediction of its own: the same ankle driven by a muscle without dynamics (the clamped
+    // torque line), integrated here. The muscle's lag and viscoelastic damping move it a
+    // little (observed: the muscle overshoots less), so the tolerances are the settle
+    // tolerance on the peak and 25 % on the rise time (ω_n·t_r ≈ 1.8 rad for ζ ≈ 0.74;
+    // a 25 % error is a stiffness error of ~50 % or a doubled damping).
+    let predicted = quasi_static_loop(f.tau_a, f.tau_b);
+    let peak_pred = predicted.iter().copied().fold(f64::MIN, f64::max);
+    let rise_pred = first_reaching(&predicted, f.theta_star);
+    eprintln!(
+        "[in-process] quasi-static prediction: peak {:.3}° (measured {:.3}°), 90 % rise {:.3} s (measured {:.3} s)",
+        peak_pred.to_degrees(),
+        f.peak.to_degrees(),
+        rise_pred,
+        f.rise_90
+    );
+    assert!(
+        (f.theta_end - f.theta_star).abs() <= f.tolerance,
+        "settled at {} rad, predicted {} rad",
+        f.theta_end,
+        f.theta_star
+    );
+    assert!(
+        f.peak >= f.theta_star - f.tolerance && f.peak <= peak_pred + f.tolerance,
+        "peak {:.3}° outside [θ* − tol, predicted peak + tol] = [{:.3}°, {:.3}°]",
+        f.peak.to_degrees(),
+        (f.theta_star - f.tolerance).to_degrees(),
+        (peak_pred + f.tolerance).to_degrees()
+    );
+    assert!(
+        (f.rise_90 - rise_pred).abs() <= 0.25 * rise_pred,
+        "90 % rise after {:.3} s, the quasi-static loop predicts {:.3} s ± 25 %",
+        f.rise_90,
+        rise_pred
+    );
 }

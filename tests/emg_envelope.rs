@@ -2,6 +2,9 @@
 //! cross-check of coefficients and outputs against scipy.signal when a Python
 //! with scipy is available (MYOLATTICE_PYTHON, else .venv/bin/python).
 
+#[path = "support/require.rs"]
+mod require;
+
 use std::f64::consts::PI;
 use std::io::Write;
 
@@ -251,7 +254,10 @@ fn python() -> Option<std::path::PathBuf> {
 #[test]
 fn matches_scipy_butter_and_sosfilt() {
     let Some(py) = python() else {
-        eprintln!("SKIP: no Python with scipy (set MYOLATTICE_PYTHON or create .venv)");
+        require::missing(
+            "matches_scipy_butter_and_sosfilt",
+            "no Python with scipy (set MYOLATTICE_PYTHON or create .venv)",
+        );
         return;
     };
     let dir = tempfile::tempdir().unwrap();

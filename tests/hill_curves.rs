@@ -7,6 +7,48 @@ use std::process::Command;
 use myolattice::mechanics::{ActivationDynamics, DeGrooteFregly2016, HillFibre, HillParameters};
 use proptest::prelude::*;
 
+/// De Groote, Kinney, Rao & Fregly 2016 (Ann Biomed Eng 44:2922), with the constants of
+/// OpenSim 4.x `DeGrooteFregly2016Muscle`, written out here so the CLI is checked against the
+/// paper and not against the library's own functions.
+mod paper {
+    /// Active force–length: three Gaussian-like terms b1·exp(−½(l−b2)²/(b3+b4·l)²).
+    pub fn f_al(l: f64) -> f64 {
+        const B: [[f64; 4]; 3] = [
+            [
+                0.8150671134243542,
+                1.055033428970575,
+                0.162384573599574,
+                0.063303448465465,
+            ],
+            [
+                0.433004984392647,
+                0.716775413397760,
+                -0.029947116970696,
+                0.200356847296188,
+            ],
+            [0.1, 1.0, 0.353553390593274, 0.0],
+        ];
+        B.iter()
+            .map(|[b1, b2, b3, b4]| {
+                let s = b3 + b4 * l;
+                b1 * (-0.5 * (l - b2) * (l - b2) / (s * s)).exp()
+            })
+            .sum()
+    }
+    /// Passive force–length: kPE = 4, e0 = 0.6, shifted to 0 at the minimum length 0.2.
+    pub fn f_pe(l: f64) -> f64 {
+        let (kpe, e0, lmin) = (4.0f64, 0.6, 0.2);
+        let offset = (kpe * (lmin - 1.0) / e0).exp();
+        ((kpe * (l - 1.0) / e0).exp() - offset) / (kpe.exp() - offset)
+    }
+    /// Force–velocity: d1·ln(d2·v + d3 + √((d2·v + d3)² + 1)) + d4, v in v_max·l_opt units.
+    pub fn f_v(v: f64) -> f64 {
+        let (d1, d2, d3, d4) = (-0.3211346127989808, -8.149, -0.374, 0.8825327733249912);
+        let x = d2 * v + d3;
+        d1 * (x + (x * x + 1.0).sqrt()).ln() + d4
+    }
+}
+
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_myolattice"))
 }
@@ -40,12 +82,22 @@ fn curves_subcommand_writes_csv_and_png() {
     let (h, rows) = read_csv(&out.join("force_length.csv"));
     assert_eq!(h, ["l_norm", "f_al", "df_al", "f_pe", "df_pe", "int_f_pe"]);
     assert_eq!(rows.len(), 161);
-    let c = DeGrooteFregly2016::default();
     for r in &rows {
         assert!(r.iter().all(|x| x.is_finite()));
-        // values round-trip exactly (shortest round-trip formatting)
-        assert_eq!(r[1], c.active_force_length(r[0]));
-        assert_eq!(r[3], c.passive_force_length(r[0]));
+        // the curves written out here from the paper, not the library's functions
+        let (al, pe) = (paper::f_al(r[0]), paper::f_pe(r[0]));
+        assert!(
+            (r[1] - al).abs() <= 1e-12 * al.abs().max(1e-3),
+            "f_al({}) = {} vs {al}",
+            r[0],
+            r[1]
+        );
+        assert!(
+            (r[3] - pe).abs() <= 1e-12 * pe.abs().max(1e-3),
+            "f_pe({}) = {} vs {pe}",
+            r[0],
+            r[3]
+        );
     }
     assert_eq!(rows[0][0], 0.2);
     assert_eq!(rows[160][0], 1.8);
@@ -60,6 +112,15 @@ fn curves_subcommand_writes_csv_and_png() {
     assert_eq!(h, ["v_norm", "f_v", "df_v", "v_inverse"]);
     assert_eq!(rows.len(), 161);
     assert_eq!((rows[0][0], rows[160][0]), (-1.0, 1.0));
+    for r in &rows {
+        let fv = paper::f_v(r[0]);
+        assert!(
+            (r[1] - fv).abs() <= 1e-12 * fv.abs().max(1e-3),
+            "f_v({}) = {} vs {fv}",
+            r[0],
+            r[1]
+        );
+    }
     let at_m05 = rows.iter().find(|r| (r[0] + 0.5).abs() < 1e-12).unwrap();
     assert!((at_m05[1] - 0.234036393549).abs() < 1e-9);
     assert!(rows.windows(2).all(|w| w[1][1] > w[0][1]), "f_v increasing");

@@ -78,7 +78,57 @@ fn isometric_contraction_shortens_fibres_and_raises_pennation() {
         shortened * 10 >= s.fibres.len() * 8,
         "only {shortened} fibres shortened"
     );
-    assert!(s.force.norm() > 100.0);
+    // Independent prediction of the isometric MVC force from the fibres alone: every fibre's
+    // F_max = σ·V_i/l_opt,i (specific tension times its PCSA; equal volume shares V_i = V/N,
+    // l_opt,i its rest length, as the mechanics sets optimal length at rest), scaled by the
+    // DeGroote–Fregly 2016 active force–length at its MVC length (constants from the paper,
+    // written out here) and by cos α at its MVC pennation; velocity ≈ 0 after 0.4 s of an
+    // isometric contraction, no passive force below l_opt. Tolerance 10 %: the equal-share
+    // PCSA (cell volumes differ by position) and the matrix and aponeurosis, which carry some
+    // of the load the fibres make, are not in this sum. (OpenSim's one-fibre equivalent of the
+    // bundled soleus at rest length gives 2024 N, REFERENCE.md; the fibres shorten and rotate
+    // at MVC, which this prediction follows.)
+    let sigma = MechanicsConfig::default().specific_tension;
+    let n = s.fibres.len() as f64;
+    let f_al = |l: f64| -> f64 {
+        [
+            [
+                0.8150671134243542,
+                1.055033428970575,
+                0.162384573599574,
+                0.063303448465465,
+            ],
+            [
+                0.433004984392647,
+                0.716775413397760,
+                -0.029947116970696,
+                0.200356847296188,
+            ],
+            [0.1, 1.0, 0.353553390593274, 0.0],
+        ]
+        .iter()
+        .map(|[b1, b2, b3, b4]| b1 * (-0.5 * ((l - b2) / (b3 + b4 * l)).powi(2)).exp())
+        .sum()
+    };
+    let predicted: f64 = s
+        .fibres
+        .iter()
+        .zip(&rest.fibres)
+        .map(|(f, f0)| {
+            sigma * rest.rest_volume / n / f0.length
+                * f_al(f.length / f0.length)
+                * f.pennation.cos()
+        })
+        .sum();
+    let force = s.force.norm();
+    println!(
+        "MVC force {force:.0} N, predicted from the fibres {predicted:.0} N (ratio {:.3})",
+        force / predicted
+    );
+    assert!(
+        (force / predicted - 1.0).abs() <= 0.10,
+        "MVC force {force:.0} N vs {predicted:.0} N predicted from σ·PCSA·fAL·cos α (±10 %)"
+    );
 }
 
 #[test]

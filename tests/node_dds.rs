@@ -2,29 +2,22 @@
 //! loopback-only network namespace (`scripts/netns-run cargo test --release`);
 //! elsewhere the test returns early so no DDS traffic reaches a real interface.
 
+#[path = "support/require.rs"]
+mod require;
+
 use myolattice::interfaces::myolattice::{ActivationCommand, MuscleState};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn isolated() -> bool {
-    let Ok(t) = std::fs::read_to_string("/proc/self/net/dev") else {
-        return false;
-    };
-    let ifs: Vec<&str> = t
-        .lines()
-        .skip(2)
-        .filter_map(|l| l.split(':').next())
-        .map(str::trim)
-        .collect();
-    ifs == ["lo"]
-}
-
 #[test]
 fn node_answers_a_ros2_client_peer() {
-    if !isolated() {
-        eprintln!("skipped: run inside scripts/netns-run");
+    if !require::isolated_netns() {
+        require::missing(
+            "node_answers_a_ros2_client_peer",
+            "not inside the isolated network namespace: run inside scripts/netns-run",
+        );
         return;
     }
     let domain: u16 = 150 + (std::process::id() % 50) as u16;
@@ -141,8 +134,11 @@ fn node_answers_a_ros2_client_peer() {
 /// rates received at the 1 kHz simulation. Prints the figures.
 #[test]
 fn latency_and_rates() {
-    if !isolated() {
-        eprintln!("skipped: run inside scripts/netns-run");
+    if !require::isolated_netns() {
+        require::missing(
+            "latency_and_rates",
+            "not inside the isolated network namespace: run inside scripts/netns-run",
+        );
         return;
     }
     let domain: u16 = 100 + (std::process::id() % 50) as u16;
@@ -221,7 +217,26 @@ fn latency_and_rates() {
         std::thread::sleep(Duration::from_millis(5));
     }
     assert!(got >= 200, "no muscle_state from the node");
-    std::thread::sleep(Duration::from_secs(2));
+    // The node's activation reader has matched once a command comes back in a state: a
+    // probe value (outside the measured ones) is re-sent until seen, within a bound.
+    let probe = 0.05;
+    let t1 = Instant::now();
+    let mut matched = false;
+    while !matched {
+        assert!(
+            t1.elapsed() < Duration::from_secs(30),
+            "no muscle_state reflected the probe command within 30 s (activation reader never matched)"
+        );
+        let _ = publ.publish(ActivationCommand::uniform(probe));
+        let sent = Instant::now();
+        while !matched && sent.elapsed() < Duration::from_millis(100) {
+            while let Ok(Some((m, _))) = sub.take() {
+                matched |= (m.mean_excitation - probe).abs() < 1e-12;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+    while let Ok(Some(_)) = sub.take() {}
     while let Ok(Some(_)) = fsub.take() {}
 
     let mut lat_ms = Vec::new();
