@@ -27,6 +27,14 @@ log "build once (release, all targets and tests)"
 cargo build --release --all-targets
 cargo test --release --no-run
 
+# CI gates: lints on every target, and the docs (every public item documented, no broken
+# intra-doc links). Same profile and target dir as the build: clippy re-checks only the
+# crate's own targets on top of the dependencies' metadata.
+log "clippy (all targets, warnings are errors)"
+cargo clippy --release --all-targets -- -D warnings
+log "docs (missing docs and broken intra-doc links are errors)"
+RUSTDOCFLAGS="-D missing_docs -D rustdoc::broken_intra_doc_links" cargo doc --release --no-deps
+
 if [ -z "${SKIP_PYTHON:-}" ]; then
   log "colcon build of the interface package"
   scripts/build-interfaces.sh
@@ -34,6 +42,12 @@ fi
 
 # a per-run iceoryx2 prefix; tests clean their own files, this catches leftovers
 export MYOLATTICE_TEST_RUN="run$$"
+# A test whose peer (Python venv module, network namespace, mount namespace) is missing
+# FAILS here instead of skipping (tests/support/require.rs, tests/python/conftest.py).
+# Without the Python venv (SKIP_PYTHON=1) the Rust tests that need it skip, saying so.
+if [ -z "${SKIP_PYTHON:-}" ]; then
+  export MYOLATTICE_REQUIRE_PEERS="${MYOLATTICE_REQUIRE_PEERS:-1}"
+fi
 status=0
 log "rust tests (inside the isolated network namespace)"
 scripts/netns-run cargo test --release --offline -- --test-threads 2 || status=$?

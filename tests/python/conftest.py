@@ -61,6 +61,52 @@ def in_isolated_netns() -> bool:
     return interfaces_of_namespace() == ["lo"]
 
 
+# Under MYOLATTICE_REQUIRE_PEERS=1 (scripts/test.sh) a test that would skip for a missing peer,
+# venv module, binary or namespace FAILS instead (hooks below), so CI cannot pass by skipping.
+# Skips whose reason starts with "not applicable" (a parameter combination a test does not
+# cover) stay skips. Locally every skip is listed with its reason (SKIPPED [..] reason).
+REQUIRE_PEERS = os.environ.get("MYOLATTICE_REQUIRE_PEERS") == "1"
+NOT_APPLICABLE = "not applicable"
+
+
+def _skip_reason(longrepr) -> str:
+    if isinstance(longrepr, tuple) and len(longrepr) == 3:
+        return str(longrepr[2])
+    return str(longrepr)
+
+
+def _must_fail(reason: str) -> bool:
+    return REQUIRE_PEERS and not reason.removeprefix("Skipped: ").startswith(NOT_APPLICABLE)
+
+
+def pytest_configure(config):
+    chars = getattr(config.option, "reportchars", "") or ""
+    if "s" not in chars and "a" not in chars and "A" not in chars:
+        config.option.reportchars = chars + "s"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    rep = outcome.get_result()
+    if rep.skipped and not hasattr(rep, "wasxfail"):
+        reason = _skip_reason(rep.longrepr)
+        if _must_fail(reason):
+            rep.outcome = "failed"
+            rep.longrepr = f"MYOLATTICE_REQUIRE_PEERS=1: a missing prerequisite fails the test: {reason}"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    outcome = yield
+    rep = outcome.get_result()
+    if rep.skipped:
+        reason = _skip_reason(rep.longrepr)
+        if _must_fail(reason):
+            rep.outcome = "failed"
+            rep.longrepr = f"MYOLATTICE_REQUIRE_PEERS=1: a missing prerequisite fails the module: {reason}"
+
+
 def require_netns() -> None:
     """Skips the calling test unless it runs inside an isolated loopback-only namespace."""
     if not in_isolated_netns():

@@ -199,7 +199,7 @@ class OpenSimActivation:
 
 def test_activation_derivative_matches_opensim(osim, curves):
     if curves["name"] != "default":
-        pytest.skip("OpenSim caches the time constants in static variables; defaults only")
+        pytest.skip("not applicable: OpenSim caches the time constants in static variables; defaults only")
     act = curves["act"]
     ref = OpenSimActivation(osim)
     idx = np.unique(np.linspace(0, len(act["t"]) - 1, 120).astype(int))
@@ -288,7 +288,7 @@ def scipy_trace(t, e, a0):
 
 def test_activation_trace_matches_scipy(curves, tmp_path):
     if curves["name"] != "default":
-        pytest.skip("activation uses the default dynamics in both cases")
+        pytest.skip("not applicable: activation uses the default dynamics in both cases")
     act = curves["act"]
     t, e, a = act["t"], act["excitation"], act["activation"]
     assert np.all((a >= 0.01) & (a <= 1.0)), "activation leaves [min_activation, 1]"

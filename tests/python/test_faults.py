@@ -189,7 +189,11 @@ def test_activation_publisher_killed_input_goes_stale(procs, peer):
     # Within input_timeout + a few decay times the excitation is ~0 (0.8 e^-5 < 0.006 after 5 tau).
     wait_until(lambda: [m for m in states.since(t_kill) if m.mean_excitation < 0.01], timeout + 10 * decay + 3,
                "excitation decayed to 0 after the publisher died", proc=node)
-    time.sleep(0.5)  # activation (tau_d 60 ms) follows
+    # activation (tau_d 60 ms) follows: bounded wait for it, not a fixed sleep
+    # the checks below need states stamped past timeout + 6 decay times after the kill
+    t_late_ns = t_kill_wall + int((timeout + 0.2 + 6 * decay) * 1e9)
+    wait_until(lambda: [m for m in states.since(t_kill) if stamp_ns(m.header) > t_late_ns and m.mean_activation < 0.1],
+               5, "activation following the excitation to 0", proc=node)
     after = [m for m in states.msgs() if stamp_ns(m.header) >= t_kill_wall - 20_000_000]
     assert len(after) > 100, "muscle_state keeps flowing"
     exc = [(stamp_ns(m.header) - t_kill_wall) * 1e-9 for m in after], [m.mean_excitation for m in after]

@@ -195,9 +195,35 @@ def test_controller_sees_every_muscle_of_the_limb(limb):
         return True
 
     wait_until(pose_used, 20, "every node using the published /leg/joint_states pose")
-    time.sleep(1.5)
+
+    def force_of(w):
+        return math.sqrt(w.wrench.force.x ** 2 + w.wrench.force.y ** 2 + w.wrench.force.z ** 2)
+
+    # steady forces: every muscle's |F| over the last 0.3 s within 1 % of its mean (bounded)
+    def steady():
+        for forces, _ in subs.values():
+            recent = [force_of(w) for w in forces.since(time.monotonic() - 0.3)]
+            if len(recent) < 10:
+                return False
+            mean = sum(recent) / len(recent)
+            if max(recent) - min(recent) > 0.01 * abs(mean) + 0.01:
+                return False
+        return True
+
+    wait_until(steady, 20, "steady tendon forces on every muscle")
     t0 = time.monotonic()
-    time.sleep(1.0)
+
+    # a one-second window of messages (by their stamps) from every muscle, bounded
+    def window_full():
+        for forces, torques in subs.values():
+            fs = forces.since(t0)
+            if not fs or not torques.since(t0):
+                return False
+            if (stamp_ns(fs[-1].header) - stamp_ns(fs[0].header)) * 1e-9 < 1.0:
+                return False
+        return True
+
+    wait_until(window_full, 10, "one second of tendon_force and joint_torques from every muscle")
 
     sums = {ANKLE: 0.0, KNEE: 0.0}
     sums_rf = {ANKLE: 0.0, KNEE: 0.0}

@@ -157,13 +157,14 @@ def test_graph_topics_and_types(running, rclpy_node):
 
 def test_activation_step_raises_force_and_topics_agree(running):
     p, c, pubs = running
+    t_rest = time.monotonic()
     send(pubs, [0.0])
-    time.sleep(0.5)
+    # at rest: states at excitation 0 (≥ 100 of them, 0.1 s at 1 kHz), bounded
+    rest = wait_until(lambda: (lambda r: r if len(r) >= 100 else None)(
+        [m for m in c["state"].since(t_rest) if m.mean_excitation == 0.0]), 5, "muscle_state at rest", proc=p)
     info = c["info"].msgs()[-1]
     n_fibres = len(info.fibre_group)
     assert n_fibres > 0 and len(info.group_names) >= 1
-    rest = c["state"].since(time.monotonic() - 0.2)
-    assert rest, "muscle_state flowing"
     f0 = max(m.tendon_force for m in rest)
     t_step = time.monotonic()
     for _ in range(10):
@@ -171,7 +172,9 @@ def test_activation_step_raises_force_and_topics_agree(running):
         time.sleep(0.05)
     after = wait_until(lambda: [m for m in c["state"].since(t_step) if m.mean_activation > 0.8], 5,
                        "activation rising to 0.8", proc=p)
-    time.sleep(0.3)
+    # then nearly full activation (τa 15 ms: 0.8 → 0.95 in ≈ 30 ms), bounded
+    wait_until(lambda: [m for m in c["state"].since(t_step) if m.mean_activation > 0.95], 5,
+               "activation rising to 0.95", proc=p)
     late = c["state"].since(t_step)
     f1 = max(m.tendon_force for m in late)
     assert f1 > 1.5 * f0 + 1.0, f"force rose from {f0} N to {f1} N"
