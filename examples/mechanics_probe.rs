@@ -102,8 +102,10 @@ fn block(sliding: bool) {
     );
     let model = MuscleModel::new("block", "block", solid);
     for dl in [-20.0, -10.0, 0.0, 10.0, 20.0, 24.0] {
-        let mut c = MechanicsConfig::default();
-        c.origin = OriginConfig::whole_face();
+        let mut c = MechanicsConfig {
+            origin: OriginConfig::whole_face(),
+            ..Default::default()
+        };
         c.insertion.tendon_edge = Face::U1;
         c.origin.sliding = sliding;
         c.insertion.sliding = sliding;

@@ -14,6 +14,9 @@
 //! The core (`spline`, `architecture`, `mechanics`, `model`) knows nothing of
 //! ROS or files beyond (de)serialising its own model format.
 #![warn(missing_docs)]
+// `!(x > limit)` is this crate's NaN-rejecting check: a NaN fails it like an out-of-range
+// value, which `x <= limit` would let through; `partial_cmp` would only hide that intent.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod architecture;
 pub mod bag;

@@ -326,15 +326,14 @@ impl MuscleModel {
                 ),
             ));
         }
-        let axes = ['u', 'v', 'w'];
-        for a in 0..3 {
+        for (a, axis_name) in ['u', 'v', 'w'].into_iter().enumerate() {
             if f.degrees[a] == 0 || f.degrees[a] > crate::spline::MAX_DEGREE {
                 return Err(field(
                     format!("degrees[{a}]"),
                     format!(
                         "degree {} along {} is not in 1..={}",
                         f.degrees[a],
-                        axes[a],
+                        axis_name,
                         crate::spline::MAX_DEGREE
                     ),
                 ));
@@ -342,12 +341,12 @@ impl MuscleModel {
             if f.size[a] < f.degrees[a] + 1 {
                 return Err(field(
                     format!("degrees[{a}]"),
-                    format!("degree {} along {} is too high for {} control points (needs at least degree + 1 = {})", f.degrees[a], axes[a], f.size[a], f.degrees[a] + 1),
+                    format!("degree {} along {} is too high for {} control points (needs at least degree + 1 = {})", f.degrees[a], axis_name, f.size[a], f.degrees[a] + 1),
                 ));
             }
         }
         let mut knots = Vec::with_capacity(3);
-        for a in 0..3 {
+        for (a, axis_name) in ['u', 'v', 'w'].into_iter().enumerate() {
             let kv = match &f.knots {
                 None => KnotVector::uniform(f.size[a], f.degrees[a]),
                 Some(k) => {
@@ -355,7 +354,7 @@ impl MuscleModel {
                     let expected = f.size[a] + f.degrees[a] + 1;
                     if list.len() != expected {
                         return Err(field(
-                            format!("knots.{}", axes[a]),
+                            format!("knots.{}", axis_name),
                             format!(
                                 "expected {expected} knots (size {} + degree {} + 1), got {}",
                                 f.size[a],
@@ -372,7 +371,7 @@ impl MuscleModel {
                             | KnotError::Multiplicity { index, .. } => format!("[{index}]"),
                             _ => String::new(),
                         };
-                        field(format!("knots.{}{idx}", axes[a]), e.to_string())
+                        field(format!("knots.{}{idx}", axis_name), e.to_string())
                     })?
                 }
             };

@@ -298,8 +298,10 @@ fn sliding_block_passive_force_follows_degroote_fpe() {
     );
     let model = MuscleModel::new("block", "block", solid);
     for ln in [1.0, 1.25, 1.4, 1.5] {
-        let mut c = MechanicsConfig::default();
-        c.origin = OriginConfig::whole_face();
+        let mut c = MechanicsConfig {
+            origin: OriginConfig::whole_face(),
+            ..Default::default()
+        };
         c.origin.sliding = true;
         c.insertion.sliding = true;
         c.insertion.tendon_edge = Face::U1;

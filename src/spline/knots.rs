@@ -346,8 +346,8 @@ impl KnotVector {
             span,
             values: [[0.0; MAX_ORDER]; 3],
         };
-        for j in 0..=p {
-            out.values[0][j] = ndu[j][p];
+        for (value, row) in out.values[0].iter_mut().zip(&ndu).take(p + 1) {
+            *value = row[p];
         }
         if n_ders == 0 {
             return out;
