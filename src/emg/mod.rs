@@ -2,7 +2,7 @@
 //!
 //! The chain (defaults in brackets, see [`EmgConfig`]):
 //! 1. high-pass Butterworth [4th order, 20 Hz] removes offset and motion artefact;
-//!    optionally a low-pass band limit [off] makes it a band-pass;
+//!    optionally a low-pass band limit \[off\] makes it a band-pass;
 //! 2. full-wave rectification |x|;
 //! 3. low-pass Butterworth envelope [4th order, 6 Hz];
 //! 4. MVC normalisation: divide by the MVC envelope level (given, or for

@@ -187,7 +187,7 @@ pub struct SampledSolid {
     pub params: Vec<Vector3<f64>>,
 }
 
-/// Sample `eval` (returning x and the Jacobian) on a uniform grid over [0,1]³.
+/// Sample `eval` (returning x and the Jacobian) on a uniform grid over \[0,1\]³.
 pub fn sample_grid(
     samples: [usize; 3],
     eval: impl Fn(f64, f64, f64) -> (Vector3<f64>, Matrix3<f64>),
@@ -283,7 +283,7 @@ pub fn write_lattice_vtk(solid: &BSplineSolid, path: &Path) -> Result<(), Export
     write_lattice_points_vtk(solid.size(), solid.points(), path)
 }
 
-/// Sample `solid` on a uniform `samples` grid over [0,1]³ and write it with
+/// Sample `solid` on a uniform `samples` grid over \[0,1\]³ and write it with
 /// point data `det_J` (det ∂x/∂(u,v,w)) and `uvw`.
 ///
 /// `.vtk` → legacy `STRUCTURED_GRID`; `.vts` → XML StructuredGrid; `.vtu` →
@@ -297,7 +297,7 @@ pub fn write_solid_vtk(
     write_sampled_vtk(&sampled, path)
 }
 
-/// Sample `solid` (points, det J, parameters) on a uniform grid over [0,1]³.
+/// Sample `solid` (points, det J, parameters) on a uniform grid over \[0,1\]³.
 pub fn sample_solid(
     solid: &BSplineSolid,
     samples: [usize; 3],

@@ -47,7 +47,7 @@ pub enum SolidError {
     },
 }
 
-/// A trivariate B-spline solid on the parameter cube [0,1]³.
+/// A trivariate B-spline solid on the parameter cube \[0,1\]³.
 ///
 /// Control point `(i, j, k)` is stored at flat index `i + n_u (j + n_v k)`;
 /// u runs along the fibres, v across the fibres of a layer, w across layers.
@@ -192,7 +192,7 @@ impl BSplineSolid {
         ]
     }
 
-    /// The point x(u, v, w). Parameters outside [0,1] are clamped.
+    /// The point x(u, v, w). Parameters outside \[0,1\] are clamped.
     pub fn eval(&self, u: f64, v: f64, w: f64) -> Vector3<f64> {
         self.eval_jacobian_impl(u, v, w, false).0
     }

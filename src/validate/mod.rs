@@ -5,7 +5,7 @@
 //! [`Muscle`](crate::mechanics::Muscle) ([`protocol`]) and, through
 //! `scripts/opensim_muscle.py`, on its lumped OpenSim equivalent, one
 //! `DeGrooteFregly2016Muscle` with the same F_max, L_opt, pennation and tendon
-//! ([`reference`]). [`suite`] holds the checks with the bounds of issue 17; [`report`] writes
+//! ([`mod@reference`]). [`suite`] holds the checks with the bounds of issue 17; [`report`] writes
 //! the table as CSV and Markdown. `myolattice validate -o DIR` runs it all.
 //!
 //! Two muscles are compared: the limit case, a parallel-fibred block ([`parallel_block`]),
