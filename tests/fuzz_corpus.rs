@@ -109,7 +109,10 @@ fn mutation_driver_on_the_issue_14_targets() {
                 std::fs::create_dir_all(&dir).unwrap();
                 let f = dir.join(format!("{target}-{i}"));
                 std::fs::write(&f, &data).unwrap();
-                panic!("{target}: input {i} fails its check; saved to {}", f.display());
+                panic!(
+                    "{target}: input {i} fails its check; saved to {}",
+                    f.display()
+                );
             }
         }
         let s = t0.elapsed().as_secs_f64();

@@ -150,7 +150,11 @@ fn shipped_params_file_lists_every_parameter() {
     for d in declarations() {
         match m.get(d.name) {
             Some(v) if d.name == "frame_id" => assert_eq!(v.to_string(), "soleus"),
-            Some(v) => assert_eq!(v, &d.default, "{}: the params file's value is not the default", d.name),
+            Some(v) => assert_eq!(
+                v, &d.default,
+                "{}: the params file's value is not the default",
+                d.name
+            ),
             None if text.contains(&format!("# {}:", d.name)) => {}
             None => missing.push(d.name),
         }
@@ -166,7 +170,9 @@ fn parameter_tables_list_every_parameter_with_its_range() {
     use myolattice::ros::settings::{declarations, Range};
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     for doc in ["docs/ros-interface.md", "README.md"] {
-        let text = std::fs::read_to_string(root.join(doc)).unwrap().replace('−', "-");
+        let text = std::fs::read_to_string(root.join(doc))
+            .unwrap()
+            .replace('−', "-");
         let mut bad = Vec::new();
         for d in declarations() {
             let key = format!("`{}`", d.name);
@@ -186,7 +192,11 @@ fn parameter_tables_list_every_parameter_with_its_range() {
                 Range::Bool => vec![],
                 Range::Double { min, max, .. } => vec![format!("{min}"), format!("{max}")],
                 Range::Integer { min, max } => vec![min.to_string(), max.to_string()],
-                Range::String { max_len, choices, .. } if choices.is_empty() => vec![max_len.to_string()],
+                Range::String {
+                    max_len,
+                    choices: [],
+                    ..
+                } => vec![max_len.to_string()],
                 Range::String { choices, .. } => choices.iter().map(|c| format!("`{c}`")).collect(),
             };
             for w in want {
