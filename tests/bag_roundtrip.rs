@@ -153,6 +153,14 @@ fn python() -> Option<PathBuf> {
     })
 }
 
+/// `metadata.yaml` of a bag, deserialised.
+fn metadata(dir: &Path) -> bag::metadata::BagMetadata {
+    let text = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
+    serde_saphyr::from_str::<bag::metadata::MetadataFile>(&text)
+        .unwrap()
+        .rosbag2_bagfile_information
+}
+
 fn checker() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/test_bag_rosbags.py")
 }
@@ -213,12 +221,34 @@ fn recorded_states_decode_exactly() {
         assert_eq!(ac[i].1.group_names, groups());
     }
     // metadata.yaml
-    let meta = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
-    assert!(meta
-        .starts_with("rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n"));
-    assert!(meta.contains("  message_count: 1250\n"));
-    assert!(meta.contains("relative_file_paths:\n    - sim_0.mcap\n"));
-    assert!(meta.contains(&format!("nanoseconds: {}\n", 249_000_000)));
+    let meta = metadata(&dir);
+    assert_eq!(meta.version, 9);
+    assert_eq!(meta.storage_identifier, "mcap");
+    assert_eq!(meta.message_count, 1250);
+    assert_eq!(meta.relative_file_paths, ["sim_0.mcap"]);
+    assert_eq!(meta.duration.nanoseconds, 249_000_000);
+    assert_eq!(meta.files.len(), 1);
+    assert_eq!(meta.files[0].message_count, 1250);
+    let per_topic: u64 = meta
+        .topics_with_message_count
+        .iter()
+        .map(|t| t.message_count)
+        .sum();
+    assert_eq!(per_topic, 1250);
+    let ms_meta = meta
+        .topics_with_message_count
+        .iter()
+        .find(|t| t.topic_metadata.name == "/muscle_state")
+        .unwrap();
+    assert_eq!(
+        ms_meta.topic_metadata.type_name,
+        "myolattice/msg/MuscleState"
+    );
+    let q = &ms_meta.topic_metadata.offered_qos_profiles[0];
+    assert_eq!(
+        (q.history.as_str(), q.depth, q.reliability.as_str()),
+        ("keep_last", 5, "best_effort")
+    );
 
     // Independent readers.
     let Some(py) = python() else {
@@ -264,8 +294,7 @@ fn dropped_or_panicking_writer_leaves_a_valid_bag() {
     let reader = BagReader::open(&dir).unwrap();
     let ms: Vec<(u64, MuscleState)> = reader.decode("/muscle_state").unwrap();
     assert_eq!(ms.len(), 30);
-    let meta = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
-    assert!(meta.contains("  message_count: 150\n"));
+    assert_eq!(metadata(&dir).message_count, 150);
     // The MCAP summary is there: the mcap crate finds it.
     let bytes = std::fs::read(dir.join("crash_0.mcap")).unwrap();
     let summary = mcap::Summary::read(&bytes)

@@ -16,6 +16,7 @@
 //! * [`emg_from_bag`]: raw EMG samples from a `Float64MultiArray` topic.
 //! * [`type_hash::rihs01`]: RIHS01 type hashes (REP 2011) for the metadata.
 
+pub mod metadata;
 pub mod qos;
 pub mod reader;
 pub mod recorder;
@@ -87,6 +88,14 @@ pub enum BagError {
     /// The output folder exists and is not empty.
     #[error("{0}: bag folder exists and is not empty (rosbag2 refuses to overwrite too)")]
     Exists(PathBuf),
+    /// `metadata.yaml` is not rosbag2 bag metadata (YAML error or a missing field).
+    #[error("{path}: not rosbag2 bag metadata: {message}")]
+    Metadata {
+        /// The metadata file.
+        path: PathBuf,
+        /// The parse error, with its line and column.
+        message: String,
+    },
     /// Not a rosbag2 MCAP bag.
     #[error("{0}: not an MCAP file or a rosbag2 bag with MCAP storage")]
     NotMcap(PathBuf),

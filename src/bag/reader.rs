@@ -68,27 +68,16 @@ impl BagReader {
             let meta = path.join("metadata.yaml");
             if meta.exists() {
                 let text = std::fs::read_to_string(&meta).map_err(|e| BagError::io(&meta, e))?;
-                if !text.contains("storage_identifier: mcap") {
+                let info = serde_saphyr::from_str::<super::metadata::StorageFilesFile>(&text)
+                    .map_err(|e| BagError::Metadata {
+                        path: meta.clone(),
+                        message: e.to_string(),
+                    })?
+                    .rosbag2_bagfile_information;
+                if info.storage_identifier != "mcap" {
                     return Err(BagError::NotMcap(meta));
                 }
-                // relative_file_paths: a YAML list of names; parsed line by line
-                // (the format is fixed and written by rosbag2 or rosbags).
-                let mut in_list = false;
-                for line in text.lines() {
-                    let t = line.trim();
-                    if t.starts_with("relative_file_paths:") {
-                        in_list = true;
-                        continue;
-                    }
-                    if in_list {
-                        if let Some(item) = t.strip_prefix("- ") {
-                            let name = item.trim().trim_matches('"').trim_matches('\'');
-                            paths.push(path.join(name));
-                            continue;
-                        }
-                        in_list = false;
-                    }
-                }
+                paths.extend(info.relative_file_paths.iter().map(|name| path.join(name)));
             }
             if paths.is_empty() {
                 let mut found: Vec<PathBuf> = std::fs::read_dir(&path)

@@ -100,7 +100,7 @@ pub struct TopicId(pub(crate) usize);
 struct TopicEntry {
     name: String,
     type_name: String,
-    qos_yaml: String,
+    qos: Qos,
     type_hash: String,
     channel_id: u16,
     schema_id: u16,
@@ -462,7 +462,7 @@ impl<S: BagSink> BagWriter<S> {
         self.topics.push(TopicEntry {
             name: name.to_string(),
             type_name: type_name.to_string(),
-            qos_yaml,
+            qos: *qos,
             type_hash: type_hash.to_string(),
             channel_id,
             schema_id,
@@ -863,7 +863,10 @@ impl<S: BagSink> BagWriter<S> {
     }
 
     fn metadata_yaml(&self, with_key: bool) -> String {
-        use std::fmt::Write as _;
+        use super::metadata::{
+            BagMetadata, FileInformation, MetadataFile, Nanoseconds, NanosecondsSinceEpoch,
+            TopicMetadata, TopicWithMessageCount,
+        };
         let (start, duration) = if self.count == 0 {
             (0, 0)
         } else {
@@ -875,54 +878,55 @@ impl<S: BagSink> BagWriter<S> {
             .and_then(|s| s.to_str())
             .unwrap_or_default()
             .to_string();
-        let ind = if with_key { "  " } else { "" };
-        let mut s = String::new();
-        if with_key {
-            s.push_str("rosbag2_bagfile_information:\n");
-        }
-        let _ = writeln!(s, "{ind}version: 9");
-        let _ = writeln!(s, "{ind}storage_identifier: mcap");
-        let _ = writeln!(s, "{ind}duration:\n{ind}  nanoseconds: {duration}");
-        let _ = writeln!(
-            s,
-            "{ind}starting_time:\n{ind}  nanoseconds_since_epoch: {start}"
-        );
-        let _ = writeln!(s, "{ind}message_count: {}", self.count);
-        if self.topics.is_empty() {
-            let _ = writeln!(s, "{ind}topics_with_message_count: []");
+        let info = BagMetadata {
+            version: 9,
+            storage_identifier: "mcap".into(),
+            duration: Nanoseconds {
+                nanoseconds: duration,
+            },
+            starting_time: NanosecondsSinceEpoch {
+                nanoseconds_since_epoch: start,
+            },
+            message_count: self.count,
+            topics_with_message_count: self
+                .topics
+                .iter()
+                .map(|t| TopicWithMessageCount {
+                    topic_metadata: TopicMetadata {
+                        name: t.name.clone(),
+                        type_name: t.type_name.clone(),
+                        serialization_format: "cdr".into(),
+                        offered_qos_profiles: vec![(&t.qos).into()],
+                        type_description_hash: t.type_hash.clone(),
+                    },
+                    message_count: t.count,
+                })
+                .collect(),
+            compression_format: String::new(),
+            compression_mode: String::new(),
+            relative_file_paths: vec![file.clone()],
+            files: vec![FileInformation {
+                path: file,
+                starting_time: NanosecondsSinceEpoch {
+                    nanoseconds_since_epoch: start,
+                },
+                duration: Nanoseconds {
+                    nanoseconds: duration,
+                },
+                message_count: self.count,
+            }],
+            custom_data: None,
+            ros_distro: "jazzy".into(),
+        };
+        // Plain data (strings, integers, lists, maps): serialising cannot fail.
+        let text = if with_key {
+            serde_saphyr::to_string(&MetadataFile {
+                rosbag2_bagfile_information: info,
+            })
         } else {
-            let _ = writeln!(s, "{ind}topics_with_message_count:");
-        }
-        for t in &self.topics {
-            let _ = writeln!(s, "{ind}  - topic_metadata:");
-            let _ = writeln!(s, "{ind}      name: {}", yaml_str(&t.name));
-            let _ = writeln!(s, "{ind}      type: {}", yaml_str(&t.type_name));
-            let _ = writeln!(s, "{ind}      serialization_format: cdr");
-            let _ = writeln!(s, "{ind}      offered_qos_profiles:");
-            for line in t.qos_yaml.lines() {
-                let _ = writeln!(s, "{ind}        {line}");
-            }
-            let _ = writeln!(
-                s,
-                "{ind}      type_description_hash: {}",
-                yaml_str(&t.type_hash)
-            );
-            let _ = writeln!(s, "{ind}    message_count: {}", t.count);
-        }
-        let _ = writeln!(s, "{ind}compression_format: \"\"");
-        let _ = writeln!(s, "{ind}compression_mode: \"\"");
-        let _ = writeln!(s, "{ind}relative_file_paths:\n{ind}  - {}", yaml_str(&file));
-        let _ = writeln!(s, "{ind}files:");
-        let _ = writeln!(s, "{ind}  - path: {}", yaml_str(&file));
-        let _ = writeln!(
-            s,
-            "{ind}    starting_time:\n{ind}      nanoseconds_since_epoch: {start}"
-        );
-        let _ = writeln!(s, "{ind}    duration:\n{ind}      nanoseconds: {duration}");
-        let _ = writeln!(s, "{ind}    message_count: {}", self.count);
-        let _ = writeln!(s, "{ind}custom_data: ~");
-        let _ = writeln!(s, "{ind}ros_distro: jazzy");
-        s
+            serde_saphyr::to_string(&info)
+        };
+        text.expect("bag metadata serialises to YAML")
     }
 
     fn summary(&self) -> BagSummary {
@@ -1115,21 +1119,4 @@ fn scan_chunks<R: Read + Seek>(r: &mut R, end: u64) -> io::Result<Vec<ChunkFound
         pos = next;
     }
     Ok(out)
-}
-
-/// A YAML scalar: plain when safe, else double-quoted.
-fn yaml_str(s: &str) -> String {
-    let plain = !s.is_empty()
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '/' | '_' | '-' | '.'))
-        && !s.starts_with(['-', '.'])
-        && !matches!(
-            s,
-            "true" | "false" | "null" | "yes" | "no" | "on" | "off" | "~"
-        );
-    if plain {
-        s.to_string()
-    } else {
-        format!("\"{}\"", s.replace('\\', "\\\\").replace('"', "\\\""))
-    }
 }
