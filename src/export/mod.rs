@@ -175,6 +175,17 @@ pub fn write_lattice_points_vtk(
 
 /// A solid sampled on a regular parameter grid: points, Jacobian determinants
 /// and the parameters, index `a + s_u*(b + s_v*c)`.
+///
+/// # Examples
+/// ```
+/// use myolattice::export::sample_grid;
+/// use nalgebra::{Matrix3, Vector3};
+/// // the map x = 2·(u, v, w): det J = 8 everywhere
+/// let s = sample_grid([2, 3, 4], |u, v, w| (Vector3::new(u, v, w) * 2.0, Matrix3::identity() * 2.0)).unwrap();
+/// assert_eq!(s.points.len(), 2 * 3 * 4);
+/// assert!(s.det_j.iter().all(|&d| (d - 8.0).abs() < 1e-12));
+/// assert_eq!(s.points[23], Vector3::new(2.0, 2.0, 2.0));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampledSolid {
     /// Samples per direction.

@@ -92,6 +92,16 @@ pub fn model_info(b: &dyn MuscleBackend, state_rate: f64, marker_rate: f64) -> M
 /// a state (for sizes, degrees and the fibre count), the group names, the group of each
 /// fibre and the time step. [`model_info`] and offline recorders share it, so a bag's
 /// `model_info` is the node's.
+///
+/// # Examples
+/// ```
+/// use myolattice::model::MuscleModel;
+/// use myolattice::ros::backend::{model_info, model_info_from, MuscleBackend, SyntheticMuscle};
+/// let m = SyntheticMuscle::from_model(MuscleModel::bundled_soleus(), "bundled:soleus".into(), 1e-3);
+/// let parts = model_info_from(m.info(), m.state(), m.group_names(), |f| m.fibre_group(f), m.dt(), 1000.0, 10.0);
+/// assert_eq!(parts, model_info(&m, 1000.0, 10.0));
+/// assert_eq!(parts.dt, 1e-3);
+/// ```
 pub fn model_info_from(
     info: BackendInfo,
     s: &MuscleState,

@@ -72,6 +72,18 @@ fn backend_info(model: &MuscleModel, muscle: &Muscle, source: String) -> Backend
 ///
 /// The muscle should be at rest (as right after [`Muscle::new`]): sizes, degrees and fibre
 /// count are read from its state.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{MechanicsConfig, Muscle};
+/// use myolattice::model::MuscleModel;
+/// let model = MuscleModel::bundled_soleus();
+/// let muscle = Muscle::new(&model, &MechanicsConfig::default()).unwrap();
+/// let info = myolattice::ros::model_info_of(&model, &muscle, "bundled:soleus".into(), 1000.0, 0.0);
+/// let [_, nv, nw] = model.solid.size();
+/// assert_eq!(info.fibre_group.len(), nv * nw); // one fibre per (v, w) column
+/// assert_eq!(info.source, "bundled:soleus");
+/// ```
 pub fn model_info_of(
     model: &MuscleModel,
     muscle: &Muscle,

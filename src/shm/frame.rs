@@ -171,6 +171,13 @@ impl From<&ShmPoint> for Vector3<f64> {
 
 /// What a frame's shape depends on: sizes and the model. Two frames with equal
 /// layouts can be read with the same code and mean the same thing.
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::ShmLayout;
+/// let l = ShmLayout { lattice_size: [6, 6, 10], degrees: [3, 3, 3], n_fibres: 60, model_hash: 0xab };
+/// assert_eq!(l.to_string(), format!("v{} lattice 6x6x10 degrees 3/3/3 fibres 60 model 00000000000000ab", myolattice::shm::LAYOUT_VERSION));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct ShmLayout {
     /// Control lattice size (n_u, n_v, n_w).

@@ -119,6 +119,17 @@ impl From<KnotVector> for KnotVectorRepr {
 /// Basis function values and derivatives at one parameter.
 ///
 /// `values[d][r]` is the `d`-th derivative of basis function `span - p + r`.
+///
+/// # Examples
+/// ```
+/// use myolattice::spline::KnotVector;
+/// let k = KnotVector::uniform(4, 3); // one cubic Bézier span: Bernstein polynomials
+/// let b = k.basis_ders(0.5, 1);
+/// let sum: f64 = b.values[0][..4].iter().sum();
+/// assert!((sum - 1.0).abs() < 1e-15); // partition of unity
+/// assert!((b.values[0][0] - 0.125).abs() < 1e-15); // (1 − u)³
+/// assert!((b.values[1][0] + 0.75).abs() < 1e-15); // −3(1 − u)²
+/// ```
 #[derive(Debug, Clone, Copy)]
 pub struct BasisDers {
     /// Knot span index (A2.1): the non-zero functions are `span - p ..= span`.
