@@ -3,6 +3,7 @@
 //! last good state ([`StepError`] says what happened).
 
 use super::hill::HillFibre;
+use super::lattice::flat_index;
 use nalgebra::Vector3;
 use thiserror::Error;
 
@@ -135,7 +136,7 @@ pub(crate) fn finite_outputs(step: u64, force: V3, energy: f64) -> Result<(), St
 /// Sign check of each grid cell's corner triple products (cheap inversion test).
 fn first_inverted_cell(size: [usize; 3], x: &[V3]) -> Option<[usize; 3]> {
     let [nu, nv, nw] = size;
-    let idx = |i: usize, j: usize, k: usize| i + nu * (j + nv * k);
+    let idx = |i: usize, j: usize, k: usize| flat_index(size, i, j, k);
     for k in 0..nw - 1 {
         for j in 0..nv - 1 {
             for i in 0..nu - 1 {

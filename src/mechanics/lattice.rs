@@ -52,8 +52,7 @@ impl Lattice {
     /// Flat index of point (i, j, k).
     #[inline]
     pub(crate) fn idx(&self, i: usize, j: usize, k: usize) -> usize {
-        let [nu, nv, _] = self.size;
-        i + nu * (j + nv * k)
+        flat_index(self.size, i, j, k)
     }
 
     /// q = B⁻¹ x (three 1-D passes through the scratch buffers `s1`, `s2`).
@@ -133,6 +132,14 @@ impl Lattice {
         }
         Ok(cell_volume)
     }
+}
+
+/// Flat index i + n_u (j + n_v k) of point (i, j, k) of a lattice of `size`: the one place
+/// the point order is defined.
+#[inline]
+pub(crate) fn flat_index(size: [usize; 3], i: usize, j: usize, k: usize) -> usize {
+    let [nu, nv, _] = size;
+    i + nu * (j + nv * k)
 }
 
 /// Row-major dense n×n matrix from faer.

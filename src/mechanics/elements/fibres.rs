@@ -12,7 +12,7 @@
 use super::{ForceElement, StepMatrix, STIFFNESS_BOUND};
 use crate::mechanics::config::{ConfigError, GroupConfig, MechanicsConfig};
 use crate::mechanics::hill::{HillFibre, HillParameters};
-use crate::mechanics::lattice::Lattice;
+use crate::mechanics::lattice::{flat_index, Lattice};
 use crate::mechanics::muscle::MechanicsError;
 use crate::mechanics::state::FibreState;
 use crate::model::MuscleModel;
@@ -280,10 +280,10 @@ impl Fibres {
             let (mut sv, mut sw) = (V3::zeros(), V3::zeros());
             let (j, k) = (fib.j, fib.k);
             for jj in 0..nv {
-                sv += x[io + nu * (jj + nv * k)] * self.face_dv[j * nv + jj];
+                sv += x[flat_index(self.size, io, jj, k)] * self.face_dv[j * nv + jj];
             }
             for kk in 0..nw {
-                sw += x[io + nu * (j + nv * kk)] * self.face_dw[k * nw + kk];
+                sw += x[flat_index(self.size, io, j, kk)] * self.face_dw[k * nw + kk];
             }
             let n = sv.cross(&sw);
             st.pennation = (t.dot(&n).abs() / (t.norm() * n.norm()))
