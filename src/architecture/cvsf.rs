@@ -45,22 +45,28 @@
 //! the overshoot into the neighbours and the CVSF folds (det J < 0).
 //! [`Cvsf::smoothed`] is built for such data; each choice and its reason:
 //!
-//! 1. **Merging** consecutive points of a fibre closer than 2σ (σ the noise SD per
-//!    coordinate; two noisy copies of one point are on average 2.26σ apart): such
-//!    points carry no information on the fibre's direction, only on its position, so
-//!    they are averaged into one node, not refused. Every digitized row keeps its node
-//!    ([`Cvsf::node_of`]) for residuals and diagnoses. A fibre shorter than 2σ keeps
-//!    two nodes (its two halves).
-//! 2. **Along each fibre, a cubic smoothing spline** (penalised least squares in the
-//!    chord-length parameter, Reinsch 1967) instead of interpolation: it cannot chase
-//!    noise, and as λ grows it tends to the least-squares line, so a gap between
-//!    clusters is bridged without overshoot. One λ per region (fibres of a muscle share
-//!    the digitizer and the curvature scale; a per-fibre choice from 5–15 points is
-//!    unstable) chosen by the unbiased risk `RSS + 2σ²·tr A` (Mallows' C_L) for the
-//!    given σ. σ comes from `--noise`, or from the difference-based estimator of
-//!    Gasser, Sroka & Jennen-Steinmetz (1986), pooled over all fibres (GCV is computed
-//!    and reported too, but clustered near-replicate points drive it towards
-//!    interpolation).
+//! 1. **Ordering and merging along the fibre's axis.** Each point's parameter is its
+//!    projection on the fibre's principal axis (leading eigenvector of the points'
+//!    covariance, oriented first → last point); points are sorted by it, and runs closer
+//!    than 2σ along the axis (σ the noise SD per coordinate; two noisy copies of one point
+//!    are on average 2.26σ apart) are averaged into one node, not refused. Chord length
+//!    would count every zig-zag of the noise as progress and keep a point that noise moved
+//!    backwards behind its successor, which bends the spline back on itself (the folds of
+//!    the issue-13 muscle); the projection cannot, as long as a fibre turns by less than
+//!    90°. Every digitized row keeps its node ([`Cvsf::node_of`]) for residuals and
+//!    diagnoses. A fibre shorter than 2σ keeps two nodes (its two halves).
+//! 2. **Along each fibre, a cubic smoothing spline** (penalised least squares in that
+//!    parameter, Reinsch 1967) instead of interpolation: it cannot chase noise, and as λ
+//!    grows it tends to the least-squares line, so a gap between clusters is bridged
+//!    without overshoot. One λ per region (fibres of a muscle share the digitizer and the
+//!    curvature scale; a per-fibre choice from 5–15 points is unstable), in physical units:
+//!    the parameter is divided by the region's mean fibre length, not by each fibre's own,
+//!    so one λ is one bending stiffness and a short fibre (whose direction noise disturbs
+//!    most) is smoothed as much more strongly as `(mean/L)³`. λ is chosen by the unbiased
+//!    risk `RSS + 2σ²·tr A` (Mallows' C_L) for the given σ. σ comes from `--noise`, or
+//!    from the difference-based estimator of Gasser, Sroka & Jennen-Steinmetz (1986),
+//!    pooled over all fibres (GCV is computed and reported too, but clustered
+//!    near-replicate points drive it towards interpolation).
 //! 3. **Across fibres and across layers, smoothing then PCHIP.** At each ũ the fibre
 //!    points of a layer are first smoothed by a cubic smoothing spline in the
 //!    chord-length parameter ṽ (one λ per region, the same risk criterion with the
@@ -502,10 +508,12 @@ impl Cvsf {
         Self::assemble(set, layers, CvsfMethod::Interpolating)
     }
 
-    /// Builds the smoothing CVSF: along each fibre, consecutive points closer than twice
-    /// the noise SD are merged (averaged) and the fibre is a cubic smoothing spline whose
-    /// parameter is chosen for `noise` (known: unbiased risk; estimated: GCV, pooled over
-    /// the region); across fibres and layers PCHIP interpolation (no overshoot).
+    /// Builds the smoothing CVSF: along each fibre, points are ordered by their projection
+    /// on the fibre's principal axis, points closer than twice the noise SD along it are
+    /// merged (averaged), and the fibre is a cubic smoothing spline in that parameter with
+    /// one bending stiffness for the region, chosen for `noise` (unbiased risk; the noise
+    /// estimated by differences if not known); across fibres and layers smoothing, then
+    /// PCHIP interpolation (no overshoot). See the module documentation.
     ///
     /// # Examples
     /// ```
