@@ -1,5 +1,8 @@
 //! Fitting a B-spline solid to a fibre set through its CVSF (the paper's Eq. 4).
 
+// The fit's errors carry their diagnosis (layer, fibre, CSV rows, the fold's place) by value;
+// they are built at most once per fit, far from any hot path, so boxing them buys nothing.
+#![allow(clippy::result_large_err)]
 use serde::{Deserialize, Serialize};
 
 use super::cvsf::{

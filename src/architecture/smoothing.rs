@@ -146,8 +146,8 @@ impl FibreSmoother {
         for c in 0..n {
             let a = 1.0 / (1.0 + lambda * self.mu[c]);
             let zc = self.z[c] * a;
-            for i in 0..n {
-                f[i] += zc * self.v[(i, c)];
+            for (i, fi) in f.iter_mut().enumerate() {
+                *fi += zc * self.v[(i, c)];
             }
         }
         natural_spline(&self.t, &f)
@@ -217,8 +217,8 @@ impl NodeSmoother {
         let mut tr = 0.0;
         for c in 0..n {
             let mut z = Vector3::zeros();
-            for i in 0..n {
-                z += y[i] * self.v[(i, c)];
+            for (i, yi) in y.iter().enumerate() {
+                z += yi * self.v[(i, c)];
             }
             let a = 1.0 / (1.0 + lambda * self.mu[c]);
             rss += (1.0 - a).powi(2) * z.norm_squared();

@@ -247,10 +247,19 @@ impl ShmSubscriber {
             .service_builder(&name)
             .event()
             .open()
-            .map_err(|e| ShmError::Iceoryx {
-                service: svc.clone(),
-                operation: "open event service",
-                reason: format!("{e:?}"),
+            .map_err(|e| match e {
+                // the publisher creates its event service just after the data service: a
+                // consumer that connects in between sees a service that is not there yet
+                iceoryx2::service::builder::event::EventOpenError::DoesNotExist => {
+                    ShmError::ServiceNotFound {
+                        service: svc.clone(),
+                    }
+                }
+                other => ShmError::Iceoryx {
+                    service: svc.clone(),
+                    operation: "open event service",
+                    reason: format!("{other:?}"),
+                },
             })?;
         let listener = event.listener_builder().create().map_err(|e| {
             use iceoryx2::port::listener::ListenerCreateError as L;

@@ -18,7 +18,8 @@ impl Row {
     pub fn f(&mut self, x: f64) -> &mut Self {
         self.sep();
         if x.is_finite() {
-            self.line.extend_from_slice(self.float.format_finite(x).as_bytes());
+            self.line
+                .extend_from_slice(self.float.format_finite(x).as_bytes());
         } else {
             self.line.extend_from_slice(x.to_string().as_bytes());
         }

@@ -556,44 +556,42 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
         .collect();
     let fibres_every = a.fibres_every;
     let mut row = crate::csv_row::Row::default();
-    let mut write_step = |s: &MuscleState,
-                          state_csv: &mut dyn Write,
-                          fibre_csv: &mut dyn Write|
-     -> Result<()> {
-        row.f(s.time)
-            .f(s.force.x)
-            .f(s.force.y)
-            .f(s.force.z)
-            .f(s.force.norm())
-            .f(s.muscle_tendon_length)
-            .f(s.volume)
-            .f(s.volume_error)
-            .f(s.kinetic_energy)
-            .f(s.potential_energy)
-            .f(mean(s, |f| f.length))
-            .f(mean(s, |f| f.velocity))
-            .f(mean(s, |f| f.pennation).to_degrees())
-            .f(mean(s, |f| f.activation))
-            .f(s.fibres.iter().map(|f| f.active_force).sum::<f64>())
-            .f(s.fibres.iter().map(|f| f.passive_force).sum::<f64>())
-            .end(state_csv)?;
-        if fibres_every > 0 && s.step % fibres_every == 0 {
-            for (i, f) in s.fibres.iter().enumerate() {
-                row.f(s.time)
-                    .u(i as u64)
-                    .s(&group_of[i])
-                    .f(f.length)
-                    .f(f.velocity)
-                    .f(f.pennation.to_degrees())
-                    .f(f.excitation)
-                    .f(f.activation)
-                    .f(f.active_force)
-                    .f(f.passive_force)
-                    .end(fibre_csv)?;
+    let mut write_step =
+        |s: &MuscleState, state_csv: &mut dyn Write, fibre_csv: &mut dyn Write| -> Result<()> {
+            row.f(s.time)
+                .f(s.force.x)
+                .f(s.force.y)
+                .f(s.force.z)
+                .f(s.force.norm())
+                .f(s.muscle_tendon_length)
+                .f(s.volume)
+                .f(s.volume_error)
+                .f(s.kinetic_energy)
+                .f(s.potential_energy)
+                .f(mean(s, |f| f.length))
+                .f(mean(s, |f| f.velocity))
+                .f(mean(s, |f| f.pennation).to_degrees())
+                .f(mean(s, |f| f.activation))
+                .f(s.fibres.iter().map(|f| f.active_force).sum::<f64>())
+                .f(s.fibres.iter().map(|f| f.passive_force).sum::<f64>())
+                .end(state_csv)?;
+            if fibres_every > 0 && s.step % fibres_every == 0 {
+                for (i, f) in s.fibres.iter().enumerate() {
+                    row.f(s.time)
+                        .u(i as u64)
+                        .s(&group_of[i])
+                        .f(f.length)
+                        .f(f.velocity)
+                        .f(f.pennation.to_degrees())
+                        .f(f.excitation)
+                        .f(f.activation)
+                        .f(f.active_force)
+                        .f(f.passive_force)
+                        .end(fibre_csv)?;
+                }
             }
-        }
-        Ok(())
-    };
+            Ok(())
+        };
     write_step(muscle.state(), &mut state_csv, &mut fibre_csv)?;
     let mut failure = None;
     let mut bag_failure = None;

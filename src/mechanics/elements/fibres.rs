@@ -3,7 +3,7 @@
 //! The fibres are the u-lines of the sampling grid (n_v × n_w of them), each an
 //! iso-parametric streamline with its own Hill-type model (DeGroote–Fregly curves). Length
 //! and velocity are Gauss–Legendre arc-length integrals of the streamline,
-//! L = Σ_nodes w |x'(u)| with x'(u) = Σ_i G[node][i] x_i and G = N'(u) B_u⁻¹; the tension F
+//! L = Σ_nodes w |x'(u)| with x'(u) = Σ_i G\[node\]\[i\] x_i and G = N'(u) B_u⁻¹; the tension F
 //! acts through the exact virtual work −F ∂L/∂x = −F Σ w t G. F_max = specific tension × V_f /
 //! L_opt (the fibre's share of the PCSA, V_f the lumped volume of its points), L_opt = rest
 //! length. Pennation is measured at the origin aponeurosis: the angle between the fibre's
