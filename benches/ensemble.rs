@@ -15,6 +15,7 @@ fn tendon_soleus() -> Muscle {
         name: "ankle".into(),
         moment_arm: vec![0.05],
         reference_angle: 0.0,
+        valid_range: None,
     }];
     Muscle::new(&MuscleModel::bundled_soleus(), &cfg).unwrap()
 }

@@ -56,3 +56,5 @@ joints: []                    # joints crossed (moment-arm model, docs/kinematic
 #   - name: ankle_angle_r     # matched against sensor_msgs/JointState.name
 #     moment_arm: [0.05]      # r(theta) = c0 + c1 theta + ... (m, theta in rad); r = -dL/dtheta
 #     reference_angle: 0.0    # (rad) pose at which the muscle-tendon length is the rest length
+#     valid_range: [-0.6, 0.4] # (rad) optional: angles over which the moment-arm polynomial holds;
+#                             # the node rejects joint angles outside it (and outside kinematics.min/max_angle)

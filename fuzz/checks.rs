@@ -599,6 +599,7 @@ pub fn kinematics_input(data: &[u8]) {
                 .map(|_| fin(b.value()) * 0.1)
                 .collect(),
             reference_angle: fin(b.value()),
+            valid_range: None,
         })
         .collect();
     let rest = 0.3;

@@ -16,6 +16,7 @@ fn soleus_with(mode: InsertionMode, mut cfg: MechanicsConfig) -> Muscle {
         name: "ankle".into(),
         moment_arm: vec![R],
         reference_angle: 0.0,
+        valid_range: None,
     }];
     Muscle::new(&MuscleModel::bundled_soleus(), &cfg).unwrap()
 }

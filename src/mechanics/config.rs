@@ -505,6 +505,15 @@ impl MechanicsConfig {
             if self.joints[..i].iter().any(|o| o.name == j.name) {
                 return Err(bad("name", j.name.clone(), "must be unique"));
             }
+            if let Some([lo, hi]) = j.valid_range {
+                if !(lo.is_finite() && hi.is_finite() && lo < hi && lo >= -100.0 && hi <= 100.0) {
+                    return Err(bad(
+                        "valid_range",
+                        format!("[{lo}, {hi}]"),
+                        "must be [min, max] in rad, finite, min < max, within [-100, 100]",
+                    ));
+                }
+            }
             if j.moment_arm.is_empty() || j.moment_arm.len() > 8 {
                 return Err(bad(
                     "moment_arm",
@@ -589,6 +598,18 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(e.field, "joints[0].moment_arm[1]");
+        let e = MechanicsConfig::from_yaml_str(
+            "joints:\n  - {name: knee, moment_arm: [0.05], valid_range: [0.5, -0.5]}\n",
+            "x",
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "joints[0].valid_range");
+        let ok = MechanicsConfig::from_yaml_str(
+            "joints:\n  - {name: knee, moment_arm: [0.05], valid_range: [-0.6, 0.4]}\n",
+            "x",
+        )
+        .unwrap();
+        assert_eq!(ok.joints[0].valid_range, Some([-0.6, 0.4]));
         let e =
             MechanicsConfig::from_yaml_str("tissue:\n  youngs_modulus: 1.0e15\n", "x").unwrap_err();
         assert_eq!(e.field, "tissue.youngs_modulus");

@@ -22,6 +22,11 @@ pub struct JointConfig {
     /// Angle (rad) at which this joint leaves the muscle–tendon length at rest.
     #[serde(default)]
     pub reference_angle: f64,
+    /// The angles `[min, max]` (rad) over which the moment-arm polynomial holds: the range it
+    /// was fitted or measured over. The node rejects joint angles outside it (and outside its
+    /// `kinematics.min_angle`/`max_angle`); `None` leaves only the node's range.
+    #[serde(default)]
+    pub valid_range: Option<[f64; 2]>,
 }
 
 impl JointConfig {
@@ -30,7 +35,7 @@ impl JointConfig {
     /// # Examples
     /// ```
     /// use myolattice::mechanics::JointConfig;
-    /// let j = JointConfig { name: "ankle".into(), moment_arm: vec![0.05, -0.01], reference_angle: 0.0 };
+    /// let j = JointConfig { name: "ankle".into(), moment_arm: vec![0.05, -0.01], reference_angle: 0.0, valid_range: None };
     /// assert!((j.moment_arm_at(0.5) - 0.045).abs() < 1e-15);
     /// ```
     pub fn moment_arm_at(&self, angle: f64) -> f64 {
@@ -56,7 +61,7 @@ impl JointConfig {
 /// # Examples
 /// ```
 /// use myolattice::mechanics::{JointConfig, JointCoupling};
-/// let ankle = JointConfig { name: "ankle".into(), moment_arm: vec![0.05], reference_angle: 0.0 };
+/// let ankle = JointConfig { name: "ankle".into(), moment_arm: vec![0.05], reference_angle: 0.0, valid_range: None };
 /// let c = JointCoupling::new(vec![ankle], 0.30);
 /// // 0.2 rad of plantarflexion shortens the muscle–tendon unit by 0.05 m × 0.2
 /// assert!((c.length(&[0.2]) - 0.29).abs() < 1e-15);
@@ -145,6 +150,7 @@ mod tests {
             name: "j".into(),
             moment_arm: c,
             reference_angle: r,
+            valid_range: None,
         }
     }
 

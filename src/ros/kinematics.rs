@@ -20,7 +20,7 @@
 //! ```
 //! use myolattice::mechanics::{JointConfig, JointCoupling};
 //! use myolattice::ros::kinematics::{KinematicConfig, KinematicInput};
-//! let ankle = JointConfig { name: "ankle".into(), moment_arm: vec![0.05], reference_angle: 0.0 };
+//! let ankle = JointConfig { name: "ankle".into(), moment_arm: vec![0.05], reference_angle: 0.0, valid_range: None };
 //! let mut k = KinematicInput::new(JointCoupling::new(vec![ankle], 0.3), KinematicConfig::default());
 //! assert_eq!(k.tick(0.0), None); // nothing yet: rest length
 //! k.apply_joint_state(0.0, &["ankle".to_string()], &[0.2], &[1.0]).unwrap();
@@ -354,15 +354,20 @@ impl KinematicInput {
                 }
             }
             let lim = self.config.limits;
-            if !(lim.min_angle..=lim.max_angle).contains(&p) {
+            // the joint's own validity range (mechanics config) narrows the node's
+            let (lo, hi) = match self.coupling.joints()[j].valid_range {
+                Some([lo, hi]) => (lo.max(lim.min_angle), hi.min(lim.max_angle)),
+                None => (lim.min_angle, lim.max_angle),
+            };
+            if !(lo..=hi).contains(&p) {
                 let what = format!("angle of joint '{name}' (rad)");
                 return self.reject(
                     now,
                     KinematicRejection::OutOfRange {
                         what,
                         value: p,
-                        min: lim.min_angle,
-                        max: lim.max_angle,
+                        min: lo,
+                        max: hi,
                     },
                 );
             }
@@ -598,6 +603,7 @@ mod tests {
             name: n.into(),
             moment_arm: vec![r],
             reference_angle: 0.0,
+            valid_range: None,
         };
         KinematicInput::new(
             JointCoupling::new(vec![j("ankle", 0.05), j("knee", -0.02)], 0.3),
@@ -658,6 +664,32 @@ mod tests {
         assert!(k
             .apply_joint_state(0.0, &j, &[1.0, -1.0], &[2.0, 0.0])
             .is_ok());
+    }
+
+    #[test]
+    fn a_joints_own_validity_range_narrows_the_nodes() {
+        let knee = JointConfig {
+            name: "knee".into(),
+            moment_arm: vec![0.02],
+            reference_angle: 0.0,
+            valid_range: Some([-0.5, 0.25]),
+        };
+        let mut k = KinematicInput::new(
+            JointCoupling::new(vec![knee], 0.3),
+            KinematicConfig::default(),
+        );
+        let j = names(&["knee"]);
+        match k.apply_joint_state(0.0, &j, &[0.3], &[]) {
+            Err(KinematicRejection::OutOfRange {
+                min, max, value, ..
+            }) => {
+                assert_eq!((min, max, value), (-0.5, 0.25, 0.3));
+            }
+            other => panic!("0.3 rad is outside the knee's [-0.5, 0.25]: {other:?}"),
+        }
+        assert!(k.apply_joint_state(0.0, &j, &[-0.6], &[]).is_err());
+        assert!(k.apply_joint_state(0.0, &j, &[0.2], &[]).is_ok());
+        assert_eq!(k.counters().out_of_range, 2);
     }
 
     #[test]
