@@ -379,6 +379,16 @@ def figures(peer: Peer, rss, t_node, t_start, t_end, warmup, sent, shm_summary, 
         out["rss_growth_pct"] = 100.0 * (r1 - r0) / r0
         out["rss_slope_kib_per_min"] = _slope_kib_per_min(after)
         out["rss_samples"] = len(rss)
+        # The node trims its heap every 2 s and DDS buffers come and go, so single samples swing
+        # by a few MiB. A leak raises the floor the trims return to: compare the lowest RSS of
+        # the first and of the last 10 s after warm-up.
+        t0, t1 = after[0][0], after[-1][0]
+        first = [r for t, r in after if t <= t0 + 10.0]
+        last = [r for t, r in after if t >= t1 - 10.0]
+        out["rss_floor_first_kib"] = min(first)
+        out["rss_floor_last_kib"] = min(last)
+        out["rss_floor_growth_kib"] = min(last) - min(first)
+        out["rss_floor_span_s"] = (t1 - 5.0) - (t0 + 5.0)
     # --- diagnostics snapshots: losses of /diagnostics itself (1 Hz stamps)
     stamps = [d[0] for d in diag]
     period_ns = 1e9  # diagnostics_rate 1 Hz
@@ -447,7 +457,8 @@ def report(r: dict) -> str:
     lines.append(f"  RSS: first sample {r['rss_start_kib']} KiB, after warm-up {r['rss_warmup_kib']} KiB, end "
                  f"{r['rss_end_kib']} KiB, max {r['rss_max_after_warmup_kib']} KiB; growth {r['rss_growth_kib']:+d} KiB "
                  f"({r['rss_growth_pct']:+.2f} %), slope {r['rss_slope_kib_per_min']:+.1f} KiB/min "
-                 f"({r['rss_samples']} samples)")
+                 f"({r['rss_samples']} samples); floor (lowest of the first / last 10 s) "
+                 f"{r['rss_floor_first_kib']} -> {r['rss_floor_last_kib']} KiB ({r['rss_floor_growth_kib']:+d} KiB)")
     lines.append("  topic               received   expected   not received (best effort: the rclpy peer drops under load)")
     for k, t in r["topics"].items():
         lines.append(f"  {k:<18} {t['received']:>9} {t['expected']:>10} {t['loss_pct']:>6.2f} %")

@@ -6,7 +6,7 @@ publishes activations at 100 Hz and reads every topic, a separate process reads
 every shared-memory frame. MYOLATTICE_SOAK_SECONDS changes the duration.
 
 Bounds (chosen for a loaded 2-core machine; the figures are printed):
-* resident memory growth after the 10 s warm-up below RSS_GROWTH_MAX_KIB (2 MiB);
+* the floor of resident memory (lowest RSS of the first and the last 10 s after the 10 s warm-up) grows by less than RSS_GROWTH_MAX_KIB (2 MiB);
 * reliable topics lose nothing: /diagnostics, markers, model_info (one, latched),
   and every activation command sent reaches the node;
 * the node's own max real-time lag after warm-up below MAX_LAG_MS (200 ms);
@@ -22,7 +22,11 @@ from conftest import require_binary, require_netns
 import soak
 
 DURATION = float(os.environ.get("MYOLATTICE_SOAK_SECONDS", "60"))
-RSS_GROWTH_MAX_KIB = 2048  # 2 MiB after warm-up (measured 0.2-0.4 MiB; a leak of 40 B per step would exceed it)
+# Growth of the RSS floor (the lowest sample of the first and of the last 10 s after warm-up):
+# the node trims its heap every 2 s, so single samples swing by 2-5 MiB (seen in CI), while the
+# floor moved by -1.0 MiB in a local run. The windows' centres are about 40 s apart at the default
+# 60 s, so a leak of 52 B per step (1 kHz) raises the floor by 2 MiB and fails this bound.
+RSS_GROWTH_MAX_KIB = 2048
 MAX_LAG_MS = 200.0
 
 
@@ -34,7 +38,7 @@ def test_soak(ros_ws, tmp_path):
     assert r["node_exit_code"] == 0, "node did not stop cleanly on SIGINT"
     assert r["node_log_panics"] == 0
     # memory flat after warm-up
-    assert r["rss_growth_kib"] < RSS_GROWTH_MAX_KIB, r
+    assert r["rss_floor_growth_kib"] < RSS_GROWTH_MAX_KIB, r
     # reliable topics lose nothing
     assert r["diagnostics_lost"] == 0, r
     assert r["markers_lost"] == 0, r["topics"]["markers"]
