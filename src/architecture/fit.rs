@@ -88,21 +88,7 @@ pub fn fit_cvsf(
     size: [usize; 3],
     degrees: [usize; 3],
 ) -> Result<(BSplineSolid, FitReport), ArchitectureFitError> {
-    let mut knots = Vec::with_capacity(3);
-    for a in 0..3 {
-        let kv = KnotVector::try_uniform(size[a], degrees[a]).map_err(|source| {
-            ArchitectureFitError::Lattice {
-                size,
-                degrees,
-                source: SolidError::Knots {
-                    axis: ['u', 'v', 'w'][a],
-                    source,
-                },
-            }
-        })?;
-        knots.push(kv);
-    }
-    let knots: [KnotVector; 3] = knots.try_into().expect("three axes");
+    let knots = knots_of(size, degrees)?;
     let colloc = Collocation::new(&knots)?;
     let p = colloc.params().clone();
     // The CVSF is sampled slice by slice (one ũ at a time), far cheaper than point by point.

@@ -388,7 +388,6 @@ def figures(peer: Peer, rss, t_node, t_start, t_end, warmup, sent, shm_summary, 
         out["rss_floor_first_kib"] = min(first)
         out["rss_floor_last_kib"] = min(last)
         out["rss_floor_growth_kib"] = min(last) - min(first)
-        out["rss_floor_span_s"] = (t1 - 5.0) - (t0 + 5.0)
     # --- diagnostics snapshots: losses of /diagnostics itself (1 Hz stamps)
     stamps = [d[0] for d in diag]
     period_ns = 1e9  # diagnostics_rate 1 Hz
