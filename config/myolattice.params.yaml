@@ -33,6 +33,7 @@
     demo_max: 0.8             # [0, 1] peak demo excitation
     max_catchup_steps: 50     # [1, 1000] steps per loop pass when behind real time
     # Start-up only: a run-time set is refused with the reason.
+    realtime_priority: 0      # [0, 99] SCHED_FIFO priority of the step loop; 0: normal scheduling
     shm.enable: true          # iceoryx2 shared memory, every step
     shm.max_subscribers: 8    # [1, 64] shared-memory consumers
     shm.prefix: ""            # ≤ 64 bytes: iceoryx2 file prefix (empty: iceoryx2's default)

@@ -14,6 +14,7 @@ pub mod muscles;
 pub mod node;
 pub mod qos;
 mod real;
+pub mod realtime;
 pub mod settings;
 
 pub use node::{run, NodeError, NodeRunOptions};

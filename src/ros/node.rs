@@ -462,6 +462,11 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
     }
 
     // --- the muscles (before any DDS entity: a bad model stops here) ---
+    // Before any thread exists, so that the DDS, spinner and stepper threads inherit the
+    // policy: the loop waits on their locks, and a normally scheduled lock holder preempted
+    // by a build would stall it (priority inversion; 100 ms stalls were seen).
+    let helper_scheduling =
+        super::realtime::apply(super::realtime::helper_priority(settings.realtime_priority));
     let (entries, threads) = muscle_entries(&opts, &settings)?;
     let mut slots = Vec::with_capacity(entries.len());
     for (name, spec) in &entries {
@@ -742,7 +747,24 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         fatal: None,
         name_collision: None,
         stamp_offset_ns: 0,
+        scheduling: match helper_scheduling {
+            // the loop itself: one priority above its helpers
+            super::realtime::Scheduling::Fifo(_) => {
+                super::realtime::apply(settings.realtime_priority)
+            }
+            other => other,
+        },
     };
+    match &lp.scheduling {
+        super::realtime::Scheduling::Refused { .. } => {
+            log::warn!("step loop scheduling: {}", lp.scheduling.describe())
+        }
+        other => log::info!(
+            "step loop scheduling: {} (helper threads {})",
+            other.describe(),
+            super::realtime::helper_priority(settings.realtime_priority)
+        ),
+    }
     for (c, s) in channels.iter_mut().zip(&slots) {
         lp.publish_info(c, s.backend.as_ref());
     }
@@ -1058,6 +1080,8 @@ struct Loop {
     fatal: Option<String>,
     /// Another node with this name, once seen.
     name_collision: Option<String>,
+    /// How the step loop is scheduled (`realtime_priority`).
+    scheduling: super::realtime::Scheduling,
     /// Added to wall-clock stamps after a switch back from sim time (ns).
     stamp_offset_ns: i64,
 }
@@ -1587,6 +1611,7 @@ impl Loop {
                     "name_collision",
                     self.name_collision.clone().unwrap_or_default(),
                 ),
+                KeyValue::new("realtime", self.scheduling.describe()),
             ];
             for (name, t) in c.msg_torques.name.iter().zip(&c.torques) {
                 values.push(KeyValue::new(

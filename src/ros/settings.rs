@@ -305,6 +305,13 @@ pub fn declarations() -> Vec<ParamDecl> {
             "steps per loop pass when behind",
         ),
         d(
+            "realtime_priority",
+            Integer(0),
+            true,
+            int(0, 99),
+            "SCHED_FIFO priority of the step loop (0: normal scheduling)",
+        ),
+        d(
             "shm.enable",
             Bool(true),
             true,
@@ -430,6 +437,8 @@ pub struct Settings {
     pub demo_max: f64,
     /// Steps per loop pass when behind.
     pub max_catchup_steps: usize,
+    /// SCHED_FIFO priority of the step loop; 0 keeps the normal scheduler.
+    pub realtime_priority: usize,
     /// Shared memory on.
     pub shm_enable: bool,
     /// Shared-memory consumers.
@@ -629,6 +638,7 @@ impl Settings {
             demo_period: f("demo_period")?,
             demo_max: f("demo_max")?,
             max_catchup_steps: i("max_catchup_steps")?,
+            realtime_priority: i("realtime_priority")?,
             shm_enable: b("shm.enable")?,
             shm_max_subscribers: i("shm.max_subscribers")?,
             shm_prefix: s("shm.prefix")?,

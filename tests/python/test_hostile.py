@@ -99,10 +99,17 @@ class Params:
         self.n.destroy_client(self.set_c)
 
 
+# Every node here runs its threads under SCHED_FIFO (`realtime_priority`, as a 1 kHz control
+# loop is deployed): the rates and lags then measure the node's handling of the hostile input,
+# not whatever else shares the two cores (builds made 50-100 ms quiet lags without it).
+RT_PRIORITY = 20
+
+
 def start(node_proc, extra=(), args=(), name=NODE, ns=NS, shm=False):
     return node_proc(
         args=["--config", str(ROOT / "config" / "soleus_ankle.yaml"), *args],
-        ros_args=["-r", f"__ns:={ns}", "-r", f"__node:={name}", "-p", "diagnostics_rate:=5.0", *extra],
+        ros_args=["-r", f"__ns:={ns}", "-r", f"__node:={name}", "-p", "diagnostics_rate:=5.0",
+                  "-p", f"realtime_priority:={RT_PRIORITY}", *extra],
         shm=shm,
         name=name,
     )
@@ -344,6 +351,15 @@ def test_large_plausible_jumps_and_longest_extrapolation(hostile):
     assert int(d["consecutive_faults"]) == 0
 
 
+def steal_ms() -> float:
+    """CPU time the hypervisor took from this VM's vCPUs, summed over them (/proc/stat
+    `steal`): it stalls every thread of the guest, real-time or not, and is nobody's in it."""
+    with open("/proc/stat") as f:
+        fields = f.readline().split()
+    assert fields[0] == "cpu", fields
+    return int(fields[8]) * 1000.0 / os.sysconf("SC_CLK_TCK")
+
+
 def lag_periods(log: str) -> list[float]:
     """The node's per-second `lag(max)=… ms` figures (its status lines), oldest first."""
     return [float(x.split("lag(max)=")[1].split("ms")[0]) for x in log.splitlines() if "lag(max)=" in x]
@@ -367,6 +383,7 @@ def test_activation_array_flood_is_bounded(hostile, rclpy_node):
     from std_msgs.msg import Float64MultiArray
 
     p, state, dg, pubs, params = hostile
+    assert diag(dg)[0]["realtime"] == f"SCHED_FIFO {RT_PRIORITY}", diag(dg)[0]["realtime"]
     time.sleep(1.0)
     # a quiet window as long as the flood, for the machine's own lag (other processes on
     # the cores); the flood may add at most 5 ms to it
@@ -387,6 +404,7 @@ def test_activation_array_flood_is_bounded(hostile, rclpy_node):
     big.data = [0.5] * 10**7
     assert 8 * len(big.data) > MAX_SAMPLE_BYTES
     t0 = time.monotonic()
+    steal0 = steal_ms()
     peak = rss0
     for _ in range(12):
         pubs["arr"].publish(big)
@@ -397,6 +415,7 @@ def test_activation_array_flood_is_bounded(hostile, rclpy_node):
     time.sleep(max(0.0, 5.0 - flood_s))
     peak = max(peak, rss_kb(p.pid))
     flood_window = time.monotonic() - t0
+    stolen = steal_ms() - steal0
     d_end = diag(dg)[0]
     t1 = time.monotonic()
     while rss_kb(p.pid) > rss0 * 1.10 and time.monotonic() - t1 < 15:
@@ -420,23 +439,21 @@ def test_activation_array_flood_is_bounded(hostile, rclpy_node):
     figures(row="flood", rss0_kb=rss0, peak_kb=peak, rss_after_kb=rss1, settle_s=settle, rate_after_hz=r,
             max_lag_ms=flood_max, lag_periods_ms=during[:20], quiet_max_lag_ms=quiet_max,
             quiet_lag_periods_ms=quiet, skipped=skipped, skipped_quiet=skipped_quiet, quiet_rate_hz=quiet_rate, flood_window_s=flood_window,
+            steal_ms=stolen,
             undecodable=int(d["rejected_undecodable"]) - int(d0["rejected_undecodable"]), flood_s=flood_s,
             alive=p.alive(), step_errors=d["step_errors"], error_lines=error_lines(new_log),
             dropped_lines=dropped_lines, log_bytes=len(new_log))
     assert p.alive() and int(d["step_errors"]) == int(d0["step_errors"])
     assert during and diag_lags and quiet, "no lag figures"
-    # ≤ 5 ms when the machine itself lets the node keep time (quiet window ≤ 2.5 ms, as on an
-    # idle CI machine). On a loaded machine (other builds on the two cores: quiet lags of
-    # 50-100 ms were seen) the lag is the machine's, and the flood's datagrams and its sender
-    # compete for the same cores: there the flood may at most double it (before the patch:
-    # 147-268 ms next to a quiet 0.5 ms, 2 000-3 400 steps skipped, from the node's own work).
-    if quiet_max <= 2.5:
-        assert flood_max <= 5.0, f"a step stalled by more than 5 ms: {during} / {diag_lags}, quiet {quiet}"
-        assert skipped <= 5, f"{skipped} steps skipped during the flood"
-    else:
-        assert flood_max <= 5.0 + 2 * quiet_max, f"the flood stalled steps: {during} / {diag_lags}, quiet {quiet}"
-        assert skipped / flood_window <= 1 + 2 * skipped_quiet / quiet_s, \
-            f"{skipped} steps skipped in {flood_window:.1f} s ({skipped_quiet} in the {quiet_s} s quiet window)"
+    # no step later than 5 ms (before the patch: 147-268 ms next to a quiet 0.5 ms, 2 000-3 400
+    # steps skipped, from the node's own work). Time the hypervisor took from the VM during
+    # the flood is added: a host that throttles a busy VM stops it for 100 ms at a time
+    # (seen on the development VM while builds ran), which no guest thread can prevent.
+    assert flood_max <= 5.0 + stolen, \
+        f"a step stalled by more than 5 ms: {during} / {diag_lags}, quiet {quiet}, {stolen} ms stolen by the host"
+    # dt is 1 ms: each stolen ms can cost one step
+    assert skipped <= stolen / 1.0, \
+        f"{skipped} steps skipped during the flood ({skipped_quiet} in the {quiet_s} s quiet window), {stolen} ms stolen by the host"
     assert rss1 <= rss0 * 1.10, f"RSS {rss1} kB after the flood, baseline {rss0} kB"
     # while it lasts: nothing is reassembled (the node's cap is 1 MiB), so what the peak adds
     # is RustDDS's receive buffers and the allocator's: bounded here by 64 MiB (before: 1 GB)
