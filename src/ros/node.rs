@@ -285,6 +285,13 @@ const P_TORQUES: usize = 6;
 /// from 18 to 154 MB with seven 10 MB `frame_id` requests under the 16 MiB default).
 const NODE_MAX_SAMPLE_BYTES: usize = 1 << 20;
 
+/// Largest DDS sample on every other topic the node reads (bytes): parameter and reset
+/// service requests and `/clock`. The largest legitimate one, a `set_parameters` request
+/// for every parameter at once, is a few kB (strings of at most 4096 bytes, `frame_id` 256);
+/// at 64 KiB and a history depth of 10, a flood of samples under the cap leaves at most
+/// 640 KiB per topic in RustDDS's caches (a 1 MB `frame_id` request left 6 MB at 1 MiB).
+const NODE_MAX_OTHER_SAMPLE_BYTES: usize = 64 << 10;
+
 /// Node-wide counters.
 #[derive(Debug, Clone, Copy, Default)]
 struct LoopStats {
@@ -614,6 +621,23 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             rest_length,
         });
     }
+    // The inputs that carry arrays keep the 1 MiB cap; every other topic the node reads
+    // (parameter and reset services, /clock) is capped at NODE_MAX_OTHER_SAMPLE_BYTES, so a
+    // flood of large requests is dropped unassembled and leaves nothing in RustDDS's caches.
+    let mut large_inputs: Vec<String> = channels
+        .iter()
+        .flat_map(|c| [&c.ep.activation, &c.ep.activation_array, &c.ep.muscle_tendon_length])
+        .chain([&shared.joint_states])
+        .map(|t| format!("rt{t}"))
+        .collect();
+    large_inputs.sort();
+    ros2_client::dds::rustdds::set_topic_max_fragmented_sample_size(move |topic| {
+        if large_inputs.binary_search_by(|t| t.as_str().cmp(topic)).is_ok() {
+            NODE_MAX_SAMPLE_BYTES
+        } else {
+            NODE_MAX_OTHER_SAMPLE_BYTES
+        }
+    });
     let mapping = match settings.reset_service_mapping.as_str() {
         "cyclone" => ServiceMapping::Cyclone,
         "basic" => ServiceMapping::Basic,

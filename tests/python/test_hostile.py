@@ -240,11 +240,12 @@ OUT_OF_RANGE = [
     ("state_rate", 1e12), ("diagnostics_rate", 1e12), ("warn_interval", 0.0), ("demo_period", 1e-300),
     ("input_timeout", 1e308), ("kinematics_timeout", 1e300), ("kinematics_max_extrapolation", 1e300),
     ("marker_samples", 100000), ("marker_max_fibres", 10**9), ("max_catchup_steps", 10**9),
-    ("frame_id", "f" * 1_000_000), ("frame_id", ""),
+    ("frame_id", "f" * 4096), ("frame_id", ""),
 ]
-# The node's DDS sample cap (src/ros/node.rs NODE_MAX_SAMPLE_BYTES): a larger request is
-# dropped by the patched RustDDS before it is reassembled, so it gets no reply at all.
-NODE_MAX_SAMPLE_BYTES = 1 << 20
+# The node's DDS sample cap for service requests (src/ros/node.rs
+# NODE_MAX_OTHER_SAMPLE_BYTES): a larger request is dropped by the patched RustDDS before it
+# is reassembled, so it gets no reply at all.
+NODE_MAX_OTHER_SAMPLE_BYTES = 64 << 10
 
 
 def test_out_of_range_parameters_refused(hostile):
@@ -262,28 +263,30 @@ def test_out_of_range_parameters_refused(hostile):
                 reason_len=len(res.reason), log_bytes=grown, rate_hz=r, rss_kb=rss_kb(p.pid))
         if res.successful or len(res.reason) > 400 or grown > 20_000 or r < 500:
             bad.append((name, str(value)[:20], res.successful, len(res.reason), grown, r))
-    # 10 MB values (the row: 50 Hz, RSS 4.5 GB, the whole value logged): seven
-    # requests, each over the node's sample cap, dropped before reassembly: no reply, no
-    # memory, and the node answers the next request.
+    # 1 MB and 10 MB values (the rows: 300 Hz / 50 Hz, RSS 0.5 / 4.5 GB, the whole
+    # value logged): three 1 MB and seven 10 MB requests, each over the node's cap for
+    # service requests, dropped before reassembly: no reply, no memory, and the node answers
+    # the next request.
     rss_one = rss_kb(p.pid)
     t0 = time.monotonic()
-    replies = [params.set("frame_id", c * 10_000_000, no_reply_within=2.0) for c in "ghijklm"]
-    assert 10_000_000 > NODE_MAX_SAMPLE_BYTES
+    replies = [params.set("frame_id", c * n, no_reply_within=2.0)
+               for c, n in [("a", 10**6), ("b", 10**6), ("c", 10**6)] + [(c, 10**7) for c in "ghijklm"]]
+    assert 10**6 > NODE_MAX_OTHER_SAMPLE_BYTES
     log1 = p.log()
     time.sleep(1.0)
     rss_flood = rss_kb(p.pid)
     after = params.set("frame_id", "x" * 300)
-    figures(row="range_10MB", replies=[r is not None for r in replies], rss0_kb=rss0, rss_before_kb=rss_one,
+    figures(row="range_1MB_10MB", replies=[r is not None for r in replies], rss0_kb=rss0, rss_before_kb=rss_one,
             rss_after_kb=rss_flood, seconds=time.monotonic() - t0,
             dropped_lines=log1.count("dropping a fragmented sample"), next_reply=after.reason[:60])
-    assert all(r is None for r in replies), "a 10 MB request was reassembled and answered"
+    assert all(r is None for r in replies), "a 1 MB or 10 MB request was reassembled and answered"
     assert "dropping a fragmented sample" in log1
     assert not after.successful and "frame_id" in after.reason
     assert not bad, f"accepted, or long replies/logs, or slowed: {bad}"
-    # the 1 MB value is under the cap: reassembled, refused with a reason, and its last
-    # sample stays in RustDDS's caches (+6 MB seen; before: 0.5 GB); the 10 MB flood adds nothing
-    assert rss_one <= rss0 * 1.10 + 8_000, f"RSS {rss0} -> {rss_one} kB after a 1 MB value"
-    assert rss_flood <= rss_one * 1.10, f"RSS {rss_one} -> {rss_flood} kB after seven 10 MB values"
+    # memory within 10 % of where it was before the out-of-range values and after the flood
+    # (before: +6 MB left by one reassembled 1 MB value)
+    assert rss_one <= rss0 * 1.10, f"RSS {rss0} -> {rss_one} kB after the out-of-range values"
+    assert rss_flood <= rss0 * 1.10, f"RSS {rss0} -> {rss_flood} kB after ten 1-10 MB values"
 
 
 def test_largest_allowed_frame_id_and_markers_keep_the_rate(hostile):
