@@ -50,9 +50,17 @@ def diag(col, name_part=NODE):
 
 
 def rate(col, seconds: float) -> float:
+    """The node's step rate over the next `seconds` (Hz), from the `step` counter of the
+    MuscleState messages received: a subscriber starved of CPU drops best-effort messages,
+    and counting them would measure the subscriber instead of the node."""
     t = time.monotonic()
     time.sleep(seconds)
-    return len(col.since(t)) / seconds
+    with col.lock:
+        got = [(tt, m) for tt, m in col.items if tt >= t]
+    if len(got) < 2:
+        return len(got) / seconds
+    (t_a, a), (t_b, b) = got[0], got[-1]
+    return (b.step - a.step) / (t_b - t_a) if t_b > t_a else len(got) / seconds
 
 
 class Params:
