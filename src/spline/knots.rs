@@ -13,6 +13,14 @@ pub const MAX_DEGREE: usize = 15;
 const MAX_ORDER: usize = MAX_DEGREE + 1;
 
 /// What is wrong with a knot vector.
+///
+/// # Examples
+/// ```
+/// use myolattice::spline::{KnotError, KnotVector};
+/// let e = KnotVector::try_new(vec![0.0, 0.0, 0.7, 0.4, 1.0, 1.0], 1).unwrap_err();
+/// assert_eq!(e, KnotError::NotMonotone { index: 3, value: 0.4, previous: 0.7 });
+/// assert!(e.to_string().contains("knot 3 = 0.4 < knot 2 = 0.7"));
+/// ```
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum KnotError {
     /// Degree 0 or above [`MAX_DEGREE`].
@@ -151,6 +159,14 @@ impl KnotVector {
     ///
     /// # Panics
     /// If the degree or count is invalid; see [`KnotVector::try_uniform`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::KnotVector;
+    /// let kv = KnotVector::uniform(5, 2);
+    /// assert_eq!(kv.knots(), &[0.0, 0.0, 0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0, 1.0, 1.0]);
+    /// assert_eq!((kv.control_count(), kv.span_count()), (5, 3));
+    /// ```
     pub fn uniform(control_count: usize, degree: usize) -> Self {
         Self::try_uniform(control_count, degree).expect("invalid uniform knot vector")
     }
@@ -159,6 +175,16 @@ impl KnotVector {
     ///
     /// # Failures
     /// [`KnotError::BadDegree`] or [`KnotError::TooFewControlPoints`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::{KnotError, KnotVector};
+    /// assert_eq!(
+    ///     KnotVector::try_uniform(3, 3),
+    ///     Err(KnotError::TooFewControlPoints { degree: 3, count: 3 })
+    /// );
+    /// assert_eq!(KnotVector::try_uniform(4, 0), Err(KnotError::BadDegree(0)));
+    /// ```
     pub fn try_uniform(control_count: usize, degree: usize) -> Result<Self, KnotError> {
         if degree == 0 || degree > MAX_DEGREE {
             return Err(KnotError::BadDegree(degree));
@@ -184,6 +210,16 @@ impl KnotVector {
     /// # Failures
     /// Any [`KnotError`]: bad degree, too few knots, NaN, decreasing knots, not clamped to
     /// [0, 1], or an interior multiplicity above the degree.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::KnotVector;
+    /// // non-uniform, with a double interior knot (C0 at 0.5 for degree 2)
+    /// let kv = KnotVector::try_new(vec![0.0, 0.0, 0.0, 0.5, 0.5, 1.0, 1.0, 1.0], 2).unwrap();
+    /// assert_eq!(kv.control_count(), 5);
+    /// assert_eq!(kv.distinct_breakpoints(), vec![0.0, 0.5, 1.0]);
+    /// assert!(KnotVector::try_new(vec![0.0, 0.0, 0.5, 1.0, 0.9], 1).is_err());
+    /// ```
     pub fn try_new(knots: Vec<f64>, degree: usize) -> Result<Self, KnotError> {
         if degree == 0 || degree > MAX_DEGREE {
             return Err(KnotError::BadDegree(degree));
@@ -290,6 +326,15 @@ impl KnotVector {
 
     /// Knot span index of `u` (A2.1): the `i` with `t_i <= u < t_{i+1}`, `p <= i < n`.
     /// Parameters outside [0, 1] are clamped.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::KnotVector;
+    /// let kv = KnotVector::uniform(6, 3); // knots 0 0 0 0 1/3 2/3 1 1 1 1
+    /// assert_eq!(kv.find_span(0.0), 3);
+    /// assert_eq!(kv.find_span(0.5), 4);
+    /// assert_eq!(kv.find_span(1.0), 5); // the last span includes u = 1
+    /// ```
     #[inline]
     pub fn find_span(&self, u: f64) -> usize {
         let n = self.control_count();
@@ -405,6 +450,17 @@ impl KnotVector {
     }
 
     /// Value of the single basis function `i` and its first derivative at `u`.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::KnotVector;
+    /// let kv = KnotVector::uniform(3, 2); // Bernstein: N_1(u) = 2u(1-u)
+    /// let (n, dn) = kv.basis_function(1, 0.25);
+    /// assert!((n - 0.375).abs() < 1e-15 && (dn - 1.0).abs() < 1e-15);
+    /// // partition of unity
+    /// let s: f64 = (0..3).map(|i| kv.basis_function(i, 0.7).0).sum();
+    /// assert!((s - 1.0).abs() < 1e-15);
+    /// ```
     pub fn basis_function(&self, i: usize, u: f64) -> (f64, f64) {
         let b = self.basis_ders(u, 1);
         let first = b.first(self.degree);
@@ -472,6 +528,13 @@ impl KnotVector {
     }
 
     /// Greville abscissae (knot averages); for comparison with [`KnotVector::basis_maxima`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::KnotVector;
+    /// let kv = KnotVector::uniform(4, 2); // knots 0 0 0 0.5 1 1 1
+    /// assert_eq!(kv.greville(), vec![0.0, 0.25, 0.75, 1.0]);
+    /// ```
     pub fn greville(&self) -> Vec<f64> {
         let p = self.degree;
         (0..self.control_count())

@@ -6,6 +6,17 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// What is wrong with a solid's definition.
+///
+/// # Examples
+/// ```
+/// use myolattice::spline::{BSplineSolid, KnotVector, SolidError};
+/// use nalgebra::Vector3;
+/// let knots = [0, 1, 2].map(|_| KnotVector::uniform(2, 1));
+/// // a trilinear solid needs 2 x 2 x 2 control points
+/// let e = BSplineSolid::try_new(knots, vec![Vector3::zeros(); 7]).unwrap_err();
+/// assert!(matches!(e, SolidError::PointCount { expected: 8, got: 7, .. }));
+/// assert_eq!(e.to_string(), "expected 8 control points (2x2x2), got 7");
+/// ```
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SolidError {
     /// A knot vector is invalid.
@@ -75,6 +86,22 @@ impl BSplineSolid {
     /// # Failures
     /// [`SolidError`] when a knot vector does not fit its control point count, or a
     /// control point is not finite.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::{BSplineSolid, KnotVector, SolidError};
+    /// use nalgebra::Vector3;
+    /// let knots = [0, 1, 2].map(|_| KnotVector::uniform(2, 1));
+    /// let mut points: Vec<Vector3<f64>> = (0..8)
+    ///     .map(|n| Vector3::new((n & 1) as f64, ((n >> 1) & 1) as f64, (n >> 2) as f64))
+    ///     .collect();
+    /// let cube = BSplineSolid::try_new(knots.clone(), points.clone()).unwrap();
+    /// assert_eq!(cube.eval(0.25, 0.5, 1.0), Vector3::new(0.25, 0.5, 1.0));
+    /// // a NaN names the control point and its lattice index
+    /// points[6].y = f64::NAN;
+    /// let e = BSplineSolid::try_new(knots, points).unwrap_err();
+    /// assert!(matches!(e, SolidError::NotFinite { index: 6, i: 0, j: 1, k: 1, .. }));
+    /// ```
     pub fn try_new(knots: [KnotVector; 3], points: Vec<Vector3<f64>>) -> Result<Self, SolidError> {
         let size = [
             knots[0].control_count(),
@@ -118,12 +145,33 @@ impl BSplineSolid {
     ///
     /// # Panics
     /// When [`BSplineSolid::try_new`] fails.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::{BSplineSolid, KnotVector};
+    /// use nalgebra::Vector3;
+    /// let knots = [0, 1, 2].map(|_| KnotVector::uniform(2, 1));
+    /// let points = (0..8)
+    ///     .map(|n| Vector3::new((n & 1) as f64, ((n >> 1) & 1) as f64, (n >> 2) as f64))
+    ///     .collect();
+    /// assert_eq!(BSplineSolid::new(knots, points).size(), [2, 2, 2]);
+    /// ```
     pub fn new(knots: [KnotVector; 3], points: Vec<Vector3<f64>>) -> Self {
         Self::try_new(knots, points).expect("invalid B-spline solid")
     }
 
     /// An axis-aligned box `[lo, hi]` with uniform clamped knots; control points at the
     /// Greville abscissae, so the map is exactly affine.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::Vector3;
+    /// let b = BSplineSolid::from_box([5, 4, 3], [3, 2, 1], Vector3::new(1.0, 0.0, 0.0), Vector3::new(3.0, 1.0, 2.0));
+    /// assert_eq!(b.degrees(), [3, 2, 1]);
+    /// // exactly affine: the centre of the cube maps to the centre of the box
+    /// assert!((b.eval(0.5, 0.5, 0.5) - Vector3::new(2.0, 0.5, 1.0)).norm() < 1e-12);
+    /// ```
     pub fn from_box(
         size: [usize; 3],
         degrees: [usize; 3],
@@ -145,6 +193,17 @@ impl BSplineSolid {
     }
 
     /// Applies `f` to every control point (e.g. a rigid motion).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::{Rotation3, Vector3};
+    /// let b = BSplineSolid::from_box([3, 3, 3], [2, 2, 2], Vector3::zeros(), Vector3::new(2.0, 1.0, 0.5));
+    /// let r = Rotation3::from_euler_angles(0.3, -0.2, 1.1);
+    /// let moved = b.map_points(|p| r * p + Vector3::new(5.0, 0.0, -1.0));
+    /// // a rigid motion keeps the volume
+    /// assert!((moved.volume() - b.volume()).abs() < 1e-12);
+    /// ```
     pub fn map_points(&self, f: impl Fn(&Vector3<f64>) -> Vector3<f64>) -> Self {
         Self {
             knots: self.knots.clone(),
@@ -178,6 +237,15 @@ impl BSplineSolid {
         &mut self.points
     }
     /// Flat index of control point (i, j, k).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::Vector3;
+    /// let b = BSplineSolid::from_box([4, 3, 2], [2, 2, 1], Vector3::zeros(), Vector3::repeat(1.0));
+    /// assert_eq!(b.index(1, 2, 1), 1 + 4 * (2 + 3 * 1));
+    /// assert_eq!(b.lattice_index(b.index(3, 0, 1)), [3, 0, 1]);
+    /// ```
     #[inline]
     pub fn index(&self, i: usize, j: usize, k: usize) -> usize {
         i + self.size[0] * (j + self.size[1] * k)
@@ -193,6 +261,16 @@ impl BSplineSolid {
     }
 
     /// The point x(u, v, w). Parameters outside \[0,1\] are clamped.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::Vector3;
+    /// let b = BSplineSolid::from_box([4, 4, 4], [3, 3, 3], Vector3::zeros(), Vector3::new(3.0, 2.0, 1.0));
+    /// assert!((b.eval(1.0, 0.5, 0.0) - Vector3::new(3.0, 1.0, 0.0)).norm() < 1e-12);
+    /// // clamped outside the cube
+    /// assert_eq!(b.eval(2.0, 0.5, 0.0), b.eval(1.0, 0.5, 0.0));
+    /// ```
     pub fn eval(&self, u: f64, v: f64, w: f64) -> Vector3<f64> {
         self.eval_jacobian_impl(u, v, w, false).0
     }
@@ -215,6 +293,18 @@ impl BSplineSolid {
     ///
     /// # Panics
     /// If `out.len() != params.len()`.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::{Matrix3, Vector3};
+    /// let b = BSplineSolid::from_box([3, 3, 3], [2, 2, 2], Vector3::zeros(), Vector3::repeat(2.0));
+    /// let params = [[0.0, 0.0, 0.0], [0.5, 0.25, 1.0]];
+    /// let mut out = vec![(Vector3::zeros(), Matrix3::zeros()); params.len()];
+    /// b.eval_batch(&params, &mut out);
+    /// assert!((out[1].0 - Vector3::new(1.0, 0.5, 2.0)).norm() < 1e-12);
+    /// assert!((out[0].1.determinant() - 8.0).abs() < 1e-12);
+    /// ```
     pub fn eval_batch(&self, params: &[[f64; 3]], out: &mut [(Vector3<f64>, Matrix3<f64>)]) {
         assert_eq!(params.len(), out.len(), "eval_batch: output length");
         for (p, o) in params.iter().zip(out.iter_mut()) {
@@ -268,6 +358,19 @@ impl BSplineSolid {
 
     /// Searches det J on a grid of `per_span + 1` samples per knot span in each direction
     /// (including the span ends) and returns the first sample with det J ≤ `min_det`.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::Vector3;
+    /// let mut b = BSplineSolid::from_box([3, 3, 3], [2, 2, 2], Vector3::zeros(), Vector3::repeat(1.0));
+    /// assert_eq!(b.find_inverted(4, 0.0), None);
+    /// // pull a corner control point through the opposite face: the solid folds there
+    /// let c = b.index(2, 2, 2);
+    /// b.points_mut()[c] = Vector3::new(-1.0, -1.0, -1.0);
+    /// let (at, det) = b.find_inverted(4, 0.0).expect("a fold");
+    /// assert!(det <= 0.0 && at.iter().all(|t| (0.0..=1.0).contains(t)));
+    /// ```
     pub fn find_inverted(&self, per_span: usize, min_det: f64) -> Option<([f64; 3], f64)> {
         let grids = [0, 1, 2].map(|a| {
             let br = self.knots[a].distinct_breakpoints();
@@ -295,6 +398,16 @@ impl BSplineSolid {
     }
 
     /// +1 if the parameterisation is right-handed at the centre, else −1.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::Vector3;
+    /// let b = BSplineSolid::from_box([2, 2, 2], [1, 1, 1], Vector3::zeros(), Vector3::repeat(1.0));
+    /// assert_eq!(b.orientation(), 1.0);
+    /// // a mirror image is left-handed
+    /// assert_eq!(b.map_points(|p| Vector3::new(-p.x, p.y, p.z)).orientation(), -1.0);
+    /// ```
     pub fn orientation(&self) -> f64 {
         if self.eval_jacobian(0.5, 0.5, 0.5).1.determinant() >= 0.0 {
             1.0

@@ -92,6 +92,17 @@ pub struct VolumeIntegrator {
 
 impl VolumeIntegrator {
     /// Tables for the layout (knots, size) of `solid`; its control points are not used.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::{BSplineSolid, VolumeIntegrator};
+    /// use nalgebra::Vector3;
+    /// let b = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::repeat(1.0));
+    /// let vi = VolumeIntegrator::new(&b);
+    /// // the same tables serve any control points of that layout
+    /// let doubled: Vec<_> = b.points().iter().map(|p| p * 2.0).collect();
+    /// assert!((vi.volume(&doubled) - 8.0).abs() < 1e-12);
+    /// ```
     pub fn new(solid: &BSplineSolid) -> Self {
         let size = solid.size();
         let tables = [0, 1, 2].map(|a| axis_table(&solid.knots()[a]));
@@ -138,6 +149,20 @@ impl VolumeIntegrator {
     ///
     /// Afterwards [`VolumeIntegrator::volume`] is exact only while those points stay put, and
     /// gradient entries of points on the frozen face lack its share (they are fixed anyway).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::{BSplineSolid, VolumeIntegrator};
+    /// use nalgebra::Vector3;
+    /// let b = BSplineSolid::from_box([3, 3, 4], [2, 2, 3], Vector3::zeros(), Vector3::new(1.0, 2.0, 3.0));
+    /// let mut vi = VolumeIntegrator::new(&b);
+    /// vi.freeze_face(0, 0, b.points()); // the u = 0 face stays where it is
+    /// let mut moved = b.points().to_vec();
+    /// let tip = b.index(2, 1, 2);
+    /// moved[tip].x += 0.1; // a point of the u = 1 face moves
+    /// let exact = VolumeIntegrator::new(&b);
+    /// assert!((vi.volume(&moved) - exact.volume(&moved)).abs() < 1e-14);
+    /// ```
     pub fn freeze_face(&mut self, axis: usize, side: usize, points: &[Vector3<f64>]) {
         let f = 2 * axis + side.min(1);
         self.faces[f].frozen = None;
@@ -146,6 +171,15 @@ impl VolumeIntegrator {
     }
 
     /// Number of quadrature nodes of the boundary integral (a cost measure).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::{BSplineSolid, VolumeIntegrator};
+    /// use nalgebra::Vector3;
+    /// let small = BSplineSolid::from_box([4, 4, 4], [3, 3, 3], Vector3::zeros(), Vector3::repeat(1.0));
+    /// let large = BSplineSolid::from_box([6, 6, 10], [3, 3, 3], Vector3::zeros(), Vector3::repeat(1.0));
+    /// assert!(VolumeIntegrator::new(&large).boundary_nodes() > VolumeIntegrator::new(&small).boundary_nodes());
+    /// ```
     pub fn boundary_nodes(&self) -> usize {
         self.faces
             .iter()
@@ -154,6 +188,18 @@ impl VolumeIntegrator {
     }
 
     /// V = ∫ det J, exact (reference formulation).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::{BSplineSolid, VolumeIntegrator};
+    /// use nalgebra::Vector3;
+    /// let mut b = BSplineSolid::from_box([4, 4, 4], [3, 3, 3], Vector3::zeros(), Vector3::repeat(1.0));
+    /// let c = b.index(1, 2, 3);
+    /// b.points_mut()[c] += Vector3::new(0.1, -0.05, 0.2);
+    /// let vi = VolumeIntegrator::new(&b);
+    /// // the volume integral and the boundary (divergence-theorem) form agree
+    /// assert!((vi.volume_by_jacobian(b.points()) - vi.volume(b.points())).abs() < 1e-13);
+    /// ```
     pub fn volume_by_jacobian(&self, points: &[Vector3<f64>]) -> f64 {
         self.jacobian_integral(points, None)
     }
@@ -227,11 +273,38 @@ impl VolumeIntegrator {
     }
 
     /// V from the boundary integral, exact.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::{BSplineSolid, VolumeIntegrator};
+    /// use nalgebra::Vector3;
+    /// let b = BSplineSolid::from_box([5, 4, 6], [3, 2, 3], Vector3::zeros(), Vector3::new(0.02, 0.03, 0.1));
+    /// assert!((VolumeIntegrator::new(&b).volume(b.points()) - 6e-5).abs() < 1e-18);
+    /// ```
     pub fn volume(&self, points: &[Vector3<f64>]) -> f64 {
         self.boundary_integral(points, None)
     }
 
     /// V and ∇_q V from the boundary integral into `grad` (overwritten), exact; no allocation.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::{BSplineSolid, VolumeIntegrator};
+    /// use nalgebra::Vector3;
+    /// let b = BSplineSolid::from_box([4, 4, 4], [2, 2, 2], Vector3::zeros(), Vector3::repeat(1.0));
+    /// let vi = VolumeIntegrator::new(&b);
+    /// let mut grad = vec![Vector3::zeros(); b.points().len()];
+    /// let v0 = vi.volume_gradient(b.points(), &mut grad);
+    /// // against a central difference
+    /// let (i, h) = (b.index(3, 1, 2), 1e-6);
+    /// let mut p = b.points().to_vec();
+    /// p[i].x += h;
+    /// let vp = vi.volume(&p);
+    /// p[i].x -= 2.0 * h;
+    /// let vm = vi.volume(&p);
+    /// assert!(((vp - vm) / (2.0 * h) - grad[i].x).abs() < 1e-8);
+    /// assert!((v0 - 1.0).abs() < 1e-12);
+    /// ```
     pub fn volume_gradient(&self, points: &[Vector3<f64>], grad: &mut [Vector3<f64>]) -> f64 {
         self.boundary_integral(points, Some(grad))
     }
@@ -339,11 +412,30 @@ impl VolumeIntegrator {
 
 impl BSplineSolid {
     /// The exact volume V(q) = ∫ det J (m³ for control points in metres).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::Vector3;
+    /// let b = BSplineSolid::from_box([3, 3, 3], [2, 2, 2], Vector3::zeros(), Vector3::new(1.0, 2.0, 3.0));
+    /// assert!((b.volume() - 6.0).abs() < 1e-12);
+    /// ```
     pub fn volume(&self) -> f64 {
         VolumeIntegrator::new(self).volume(self.points())
     }
 
     /// The exact gradient ∇_q V, one vector per control point.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::Vector3;
+    /// let b = BSplineSolid::from_box([2, 2, 2], [1, 1, 1], Vector3::zeros(), Vector3::repeat(1.0));
+    /// let g = b.volume_gradient();
+    /// // moving all eight corners by the same vector changes nothing: the gradients sum to zero
+    /// let s: Vector3<f64> = g.iter().sum();
+    /// assert!(s.norm() < 1e-12);
+    /// ```
     pub fn volume_gradient(&self) -> Vec<Vector3<f64>> {
         let mut g = vec![Vector3::zeros(); self.points().len()];
         VolumeIntegrator::new(self).volume_gradient(self.points(), &mut g);
