@@ -11,6 +11,16 @@ use super::EmgError;
 
 /// One second-order section `H(z) = (b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)`
 /// with its state (transposed direct form II).
+///
+/// # Examples
+/// ```
+/// use myolattice::emg::filter::Biquad;
+/// // a two-sample moving average: y[n] = (x[n] + x[n-1]) / 2
+/// let mut avg = Biquad::new([0.5, 0.5, 0.0], [0.0, 0.0]);
+/// assert_eq!(avg.process(2.0), 1.0);
+/// assert_eq!(avg.process(4.0), 3.0);
+/// assert!(avg.magnitude(250.0, 1000.0) < 0.71); // cos(pi/4) at fs/4
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Biquad {
     /// Numerator coefficients b0, b1, b2.
@@ -43,6 +53,16 @@ impl Biquad {
 
     /// Set the state to the steady state for a constant input `x` (so a
     /// filter started on a signal with an offset does not ring).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::emg::filter::{Kind, Sos};
+    /// let lp = Sos::butterworth(Kind::LowPass, 2, 5.0, 1000.0).unwrap();
+    /// let mut s = lp.sections()[0].clone();
+    /// s.settle(3.0);
+    /// // no start-up transient on a constant signal (unit DC gain)
+    /// assert!((s.process(3.0) - 3.0).abs() < 1e-12);
+    /// ```
     pub fn settle(&mut self, x: f64) {
         // Steady state: y = H(1) x; z2 = b2 x - a2 y; z1 = y - b0 x.
         let gain = (self.b[0] + self.b[1] + self.b[2]) / (1.0 + self.a[0] + self.a[1]);
@@ -70,6 +90,14 @@ impl Biquad {
 }
 
 /// Response type of a Butterworth filter.
+///
+/// # Examples
+/// ```
+/// use myolattice::emg::filter::{Kind, Sos};
+/// let hp = Sos::butterworth(Kind::HighPass, 2, 20.0, 1000.0).unwrap();
+/// assert!(hp.magnitude(0.0, 1000.0) < 1e-12); // blocks DC (electrode offset)
+/// assert!((hp.magnitude(400.0, 1000.0) - 1.0).abs() < 1e-2);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
     /// Low-pass.
@@ -104,6 +132,20 @@ impl Sos {
     /// (−3 dB) at sample rate `fs_hz`, by the bilinear transform with
     /// pre-warping (the same transfer function as `scipy.signal.butter(order,
     /// cutoff_hz, btype, fs=fs_hz)`).
+    ///
+    /// # Failures
+    /// [`EmgError::Design`] for an order outside 1..=16, a sample rate that is not positive,
+    /// or a cutoff not strictly between 0 and the Nyquist frequency.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::emg::filter::{Kind, Sos};
+    /// let lp = Sos::butterworth(Kind::LowPass, 4, 6.0, 1000.0).unwrap();
+    /// assert_eq!((lp.order(), lp.sections().len()), (4, 2));
+    /// // -3 dB at the cutoff
+    /// assert!((lp.magnitude(6.0, 1000.0) - 0.5f64.sqrt()).abs() < 1e-9);
+    /// assert!(Sos::butterworth(Kind::LowPass, 4, 600.0, 1000.0).is_err()); // above Nyquist
+    /// ```
     pub fn butterworth(
         kind: Kind,
         order: usize,
@@ -195,6 +237,15 @@ impl Sos {
 
     /// The cascade as one transfer function (b, a), highest power of z⁻¹ last,
     /// `a[0] = 1` (scipy's `output='ba'`).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::emg::filter::{Kind, Sos};
+    /// // first-order low-pass at fs/4: b = [0.5, 0.5], a = [1, 0] (bilinear transform)
+    /// let (b, a) = Sos::butterworth(Kind::LowPass, 1, 250.0, 1000.0).unwrap().transfer_function();
+    /// assert!((b[0] - 0.5).abs() < 1e-12 && (b[1] - 0.5).abs() < 1e-12);
+    /// assert!((a[0] - 1.0).abs() < 1e-15 && a[1].abs() < 1e-12);
+    /// ```
     pub fn transfer_function(&self) -> (Vec<f64>, Vec<f64>) {
         let mut b = vec![1.0];
         let mut a = vec![1.0];
@@ -218,6 +269,14 @@ impl Sos {
     }
 
     /// Group delay at DC in samples (the low-frequency delay of the envelope).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::emg::filter::{Biquad, Sos};
+    /// // a 3-tap symmetric average delays by exactly one sample
+    /// let avg = Sos::new(vec![Biquad::new([1.0 / 3.0; 3], [0.0, 0.0])]);
+    /// assert!((avg.dc_group_delay() - 1.0).abs() < 1e-9);
+    /// ```
     pub fn dc_group_delay(&self) -> f64 {
         // For H = B/A, τ(0) = Σ n a_n / Σ a_n − Σ n b_n / Σ b_n (per section).
         self.sections
