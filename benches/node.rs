@@ -10,7 +10,7 @@ use myolattice::interfaces::geometry_msgs::WrenchStamped;
 use myolattice::interfaces::myolattice::{ControlLattice, FibreStates, MuscleState};
 use myolattice::interfaces::visualization_msgs::MarkerArray;
 use myolattice::model::MuscleModel;
-use myolattice::ros::backend::{MuscleBackend, SyntheticMuscle};
+use myolattice::ros::{MuscleBackend, SyntheticMuscle};
 use myolattice::ros::input::{ActivationInput, InputConfig};
 use myolattice::ros::settings::Settings;
 use std::hint::black_box;

@@ -752,6 +752,7 @@ pub fn runtime_parameters(data: &[u8]) {
                 assert!(s.kinematics_min_angle < s.kinematics_max_angle);
             }
             Err(reason) => {
+                let reason = reason.to_string();
                 assert_eq!(current, before, "a refused value changed nothing");
                 assert!(
                     reason.len() < 600,

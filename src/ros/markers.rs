@@ -118,7 +118,7 @@ pub fn build(
 mod tests {
     use super::*;
     use crate::model::MuscleModel;
-    use crate::ros::backend::SyntheticMuscle;
+    use crate::ros::SyntheticMuscle;
 
     #[test]
     fn markers_cover_fibres_and_lattice() {

@@ -20,7 +20,7 @@
 //! assert!(f.muscles[0].backend.model.is_none()); // the bundled soleus
 //! ```
 
-use super::backend::BackendSpec;
+use super::factory::BackendSpec;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 

@@ -1,9 +1,12 @@
-//! Adapter from [`crate::mechanics::Muscle`] to [`MuscleBackend`]: the only file
-//! that calls the mechanics API.
+//! Adapter from [`crate::mechanics::Muscle`] to [`MuscleBackend`]: the only file of the node
+//! that calls the mechanics API. The node builds and steps its muscles, evaluates their joint
+//! torques and starts its stepping threads through the functions here; the kinematic input
+//! ([`super::kinematics`]) evaluates the [`JointCoupling`] this adapter hands it.
 
-use super::backend::{BackendError, BackendInfo, MuscleBackend};
+use super::backend::{BackendInfo, BackendStepError, MuscleBackend};
+use super::factory::BackendError;
 use crate::interfaces::myolattice::ModelInfo;
-use crate::mechanics::{MechanicsConfig, Muscle, MuscleState};
+use crate::mechanics::{JointCoupling, MechanicsConfig, Muscle, MuscleState, Stepper, StepperError};
 use crate::model::MuscleModel;
 use nalgebra::Vector3;
 use std::path::Path;
@@ -17,33 +20,64 @@ pub struct RealMuscle {
 }
 
 /// Builds the real muscle from a model and an optional mechanics config file (YAML).
-pub fn build(
+pub(crate) fn build(
     model: MuscleModel,
     source: String,
     config: Option<&Path>,
-) -> Result<Box<dyn MuscleBackend>, BackendError> {
+) -> Result<RealMuscle, BackendError> {
     let config = match config {
         None => MechanicsConfig::default(),
         Some(p) => {
-            let text = super::files::read_text(p).map_err(|e| BackendError::Config {
+            let text = super::files::read_text(p).map_err(|source| BackendError::ConfigFile {
                 path: p.to_path_buf(),
-                reason: e.to_string(),
+                source,
             })?;
-            MechanicsConfig::from_yaml_str(&text, &p.display().to_string()).map_err(|e| {
+            MechanicsConfig::from_yaml_str(&text, &p.display().to_string()).map_err(|source| {
                 BackendError::Config {
                     path: p.to_path_buf(),
-                    reason: e.to_string(),
+                    source,
                 }
             })?
         }
     };
-    let muscle = Muscle::new(&model, &config).map_err(|e| BackendError::Muscle(e.to_string()))?;
+    let muscle = Muscle::new(&model, &config).map_err(|e| BackendError::Muscle {
+        model: model.name.clone(),
+        origin: source.clone(),
+        source: e,
+    })?;
     let info = backend_info(&model, &muscle, source);
-    Ok(Box::new(RealMuscle {
+    Ok(RealMuscle {
         muscle,
         info,
         saved: None,
-    }))
+    })
+}
+
+/// The joint coupling the node's kinematic input evaluates for `b`: the backend's joints, or
+/// none (the muscle–tendon length then stays at the rest length).
+pub(crate) fn coupling_of(b: &dyn MuscleBackend) -> JointCoupling {
+    b.joints()
+        .cloned()
+        .unwrap_or_else(|| JointCoupling::new(Vec::new(), b.info().rest_muscle_tendon_length))
+}
+
+/// The muscle–tendon length (m) of `coupling` at its joints' reference angles.
+pub(crate) fn reference_length(coupling: &JointCoupling) -> f64 {
+    coupling.length(&coupling.reference_angles().collect::<Vec<_>>())
+}
+
+/// Joint torques (N·m) of a tendon `tension` (N) at `angles` into `out` (one per joint);
+/// non-finite results become 0. Allocates nothing.
+pub(crate) fn joint_torques(coupling: &JointCoupling, angles: &[f64], tension: f64, out: &mut [f64]) {
+    coupling.torques(angles, tension, out);
+    if !out.iter().all(|t| t.is_finite()) {
+        out.iter_mut().for_each(|t| *t = 0.0);
+    }
+}
+
+/// The pool that steps `items` muscles on `threads` threads (0: one per core).
+pub(crate) fn stepper(threads: usize, items: usize) -> Result<Stepper, StepperError> {
+    Stepper::for_items(threads, items)
 }
 
 /// The static facts of a real muscle built from `model` (`source`: its file path, or
@@ -92,7 +126,7 @@ pub fn model_info_of(
     marker_rate: f64,
 ) -> ModelInfo {
     let info = backend_info(model, muscle, source);
-    super::backend::model_info_from(
+    super::model_info::model_info_from(
         info,
         muscle.state(),
         muscle.group_names(),
@@ -113,13 +147,16 @@ impl MuscleBackend for RealMuscle {
     fn fibre_group(&self, fibre: usize) -> usize {
         self.muscle.fibre_group(fibre)
     }
-    fn set_group_excitations(&mut self, values: &[f64]) -> Result<(), String> {
+    fn set_group_excitations(&mut self, values: &[f64]) -> Result<(), BackendStepError> {
         self.muscle
             .set_group_excitations(values)
-            .map_err(|e| e.to_string())
+            .map_err(BackendStepError::Excitation)
     }
-    fn step(&mut self) -> Result<(), String> {
-        self.muscle.step().map(|_| ()).map_err(|e| e.to_string())
+    fn step(&mut self) -> Result<(), BackendStepError> {
+        self.muscle
+            .step()
+            .map(|_| ())
+            .map_err(BackendStepError::Step)
     }
     fn state(&self) -> &MuscleState {
         self.muscle.state()
@@ -127,7 +164,7 @@ impl MuscleBackend for RealMuscle {
     fn reset(&mut self) {
         self.muscle.reset()
     }
-    fn joints(&self) -> Option<&crate::mechanics::JointCoupling> {
+    fn joints(&self) -> Option<&JointCoupling> {
         Some(self.muscle.joints())
     }
     fn set_muscle_tendon_length(&mut self, length: f64) {
@@ -173,7 +210,7 @@ mod tests {
     fn offline_model_info_is_the_nodes() {
         let model = MuscleModel::bundled_soleus();
         let backend = build(model.clone(), "bundled:soleus".into(), None).unwrap();
-        let node = super::super::backend::model_info(&*backend, 1000.0, 0.0);
+        let node = super::super::model_info::model_info(&backend, 1000.0, 0.0);
         let muscle = Muscle::new(&model, &MechanicsConfig::default()).unwrap();
         let offline = model_info_of(&model, &muscle, "bundled:soleus".into(), 1000.0, 0.0);
         assert_eq!(offline, node);
@@ -181,5 +218,17 @@ mod tests {
             offline.fibre_group.len(),
             model.solid.size()[1] * model.solid.size()[2]
         );
+    }
+
+    #[test]
+    fn wrong_group_count_keeps_the_mechanics_error() {
+        use std::error::Error as _;
+        let mut b = build(MuscleModel::bundled_soleus(), "bundled:soleus".into(), None).unwrap();
+        let n = b.group_names().len();
+        let e = b.set_group_excitations(&vec![0.5; n + 1]).unwrap_err();
+        assert!(matches!(e, BackendStepError::Excitation(_)), "{e:?}");
+        let src = e.source().unwrap().to_string();
+        assert!(src.contains(&format!("expected {n} excitation values")), "{src}");
+        assert!(src.contains(&format!("got {}", n + 1)), "{src}");
     }
 }

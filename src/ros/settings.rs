@@ -11,6 +11,96 @@
 use super::args::ParamValue;
 use std::collections::BTreeMap;
 
+/// Why a parameter value is refused. The message names the parameter and quotes the value
+/// (cut to [`LOG_VALUE_MAX`] bytes); ROS clients receive it as the set_parameters reason.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::ParamValue;
+/// use myolattice::ros::settings::{check, ParamError};
+/// let e = check("state_rate", &ParamValue::String("fast".into())).unwrap_err();
+/// assert!(matches!(e, ParamError::WrongType { .. }));
+/// assert_eq!(e.to_string(), "'state_rate' must be a double (like 1000.0), got a string 'fast'");
+/// ```
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    /// `use_sim_time` set to something else than a bool.
+    #[error("use_sim_time must be a bool")]
+    SimTimeNotBool,
+    /// The node declares no such parameter.
+    #[error("unknown parameter '{name}'")]
+    Unknown {
+        /// The name (cut for the log).
+        name: String,
+    },
+    /// The value has another type than the parameter's default.
+    #[error("'{name}' must be {expected} (like {like}), got {got} '{value}'")]
+    WrongType {
+        /// Parameter.
+        name: String,
+        /// The declared type ("a double" …).
+        expected: &'static str,
+        /// The default, as an example.
+        like: String,
+        /// The type given.
+        got: &'static str,
+        /// The value given (cut for the log).
+        value: String,
+    },
+    /// The value is outside the parameter's range.
+    #[error("'{name}' must be {range}, got '{value}'")]
+    OutOfRange {
+        /// Parameter.
+        name: String,
+        /// The range.
+        range: Range,
+        /// The value given (cut for the log).
+        value: String,
+    },
+    /// A string is too short or too long.
+    #[error("'{name}' must be {min_len} to {max_len} bytes long, got {len} bytes ('{value}')")]
+    Length {
+        /// Parameter.
+        name: String,
+        /// Fewest bytes.
+        min_len: usize,
+        /// Most bytes.
+        max_len: usize,
+        /// Bytes given.
+        len: usize,
+        /// The value given (cut for the log).
+        value: String,
+    },
+    /// A start-up-only parameter set at run time.
+    #[error("'{name}' can only be set at start-up (-p or --params-file): {why}; restart the node to change it")]
+    StartupOnly {
+        /// Parameter.
+        name: String,
+        /// Why it is read only once.
+        why: &'static str,
+    },
+    /// `kinematics.min_angle` not below `kinematics.max_angle`.
+    #[error("'kinematics.min_angle' ({min:?}) must be below 'kinematics.max_angle' ({max:?})")]
+    AngleOrder {
+        /// `kinematics.min_angle` (rad).
+        min: f64,
+        /// `kinematics.max_angle` (rad).
+        max: f64,
+    },
+    /// A declared parameter is missing from a settings map.
+    #[error("missing parameter '{name}'")]
+    Missing {
+        /// Parameter.
+        name: String,
+    },
+    /// An integer parameter holds another type.
+    #[error("'{name}' must be an integer")]
+    NotInteger {
+        /// Parameter.
+        name: String,
+    },
+}
+
 /// Allowed values of one parameter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Range {
@@ -463,33 +553,34 @@ impl Default for Settings {
 /// Checks one value for a declared parameter (type and range); returns the value
 /// coerced to the declared type (integers are accepted for doubles). Error messages quote
 /// values cut to [`LOG_VALUE_MAX`] bytes.
-pub fn check(name: &str, value: &ParamValue) -> Result<ParamValue, String> {
+pub fn check(name: &str, value: &ParamValue) -> Result<ParamValue, ParamError> {
     if name == "use_sim_time" {
         return match value {
             ParamValue::Bool(_) => Ok(value.clone()),
-            _ => Err("use_sim_time must be a bool".into()),
+            _ => Err(ParamError::SimTimeNotBool),
         };
     }
     let decl = declaration(name)
-        .ok_or_else(|| format!("unknown parameter '{}'", truncate_for_log(name)))?;
+        .ok_or_else(|| ParamError::Unknown {
+        name: truncate_for_log(name),
+    })?;
     let v = match (&decl.default, value) {
         (ParamValue::Double(_), ParamValue::Integer(i)) => ParamValue::Double(*i as f64),
         (a, b) if std::mem::discriminant(a) == std::mem::discriminant(b) => b.clone(),
         (a, b) => {
-            return Err(format!(
-                "'{name}' must be {} (like {a}), got {} '{}'",
-                type_name(a),
-                type_name(b),
-                value_for_log(b)
-            ))
+            return Err(ParamError::WrongType {
+                name: name.to_string(),
+                expected: type_name(a),
+                like: a.to_string(),
+                got: type_name(b),
+                value: value_for_log(b),
+            })
         }
     };
-    let out_of_range = || {
-        format!(
-            "'{name}' must be {}, got '{}'",
-            decl.range,
-            value_for_log(&v)
-        )
+    let out_of_range = || ParamError::OutOfRange {
+        name: name.to_string(),
+        range: decl.range,
+        value: value_for_log(&v),
     };
     match (&decl.range, &v) {
         (Range::Double { min, max, min_open }, ParamValue::Double(x)) => {
@@ -510,11 +601,13 @@ pub fn check(name: &str, value: &ParamValue) -> Result<ParamValue, String> {
             ParamValue::String(s),
         ) => {
             if s.len() > *max_len || s.len() < *min_len {
-                return Err(format!(
-                    "'{name}' must be {min_len} to {max_len} bytes long, got {} bytes ('{}')",
-                    s.len(),
-                    truncate_for_log(s)
-                ));
+                return Err(ParamError::Length {
+                    name: name.to_string(),
+                    min_len: *min_len,
+                    max_len: *max_len,
+                    len: s.len(),
+                    value: truncate_for_log(s),
+                });
             }
             if !choices.is_empty() && !choices.contains(&s.as_str()) {
                 return Err(out_of_range());
@@ -532,23 +625,23 @@ pub fn check_runtime(
     name: &str,
     value: &ParamValue,
     current: &BTreeMap<String, ParamValue>,
-) -> Result<ParamValue, String> {
+) -> Result<ParamValue, ParamError> {
     let v = check(name, value)?;
     if let Some(d) = declaration(name) {
         // refused even when the value is the current one: a "successful" reply would claim a
         // change the node cannot make
         if d.startup_only {
-            return Err(format!(
-                "'{name}' can only be set at start-up (-p or --params-file): {}; restart the node to change it",
-                match name {
+            return Err(ParamError::StartupOnly {
+                name: name.to_string(),
+                why: match name {
                     "shm.enable" | "shm.max_subscribers" | "shm.prefix" | "shm.root_path" =>
                         "the shared-memory services are created once, when the node starts",
                     "model" => "the muscle is built once, when the node starts",
                     "reset_service_mapping" => "the ~/reset service is created once, when the node starts",
                     "parameters_read_only" => "it guards the parameters themselves",
                     _ => "it is read once, when the node starts",
-                }
-            ));
+                },
+            });
         }
     }
     let f = |n: &str| -> Option<f64> {
@@ -560,9 +653,7 @@ pub fn check_runtime(
     };
     if let (Some(lo), Some(hi)) = (f("kinematics.min_angle"), f("kinematics.max_angle")) {
         if lo >= hi && (name == "kinematics.min_angle" || name == "kinematics.max_angle") {
-            return Err(format!(
-                "'kinematics.min_angle' ({lo:?}) must be below 'kinematics.max_angle' ({hi:?})"
-            ));
+            return Err(ParamError::AngleOrder { min: lo, max: hi });
         }
     }
     Ok(v)
@@ -583,22 +674,28 @@ fn type_name(v: &ParamValue) -> &'static str {
 
 impl Settings {
     /// Typed settings from a complete name → value map (defaults filled in by the caller).
-    pub fn from_map(m: &BTreeMap<String, ParamValue>) -> Result<Self, String> {
-        let get = |n: &str| -> Result<ParamValue, String> {
-            let v = m.get(n).ok_or_else(|| format!("missing parameter '{n}'"))?;
+    ///
+    /// # Failures
+    /// [`ParamError`] for the first missing or invalid value.
+    pub fn from_map(m: &BTreeMap<String, ParamValue>) -> Result<Self, ParamError> {
+        let get = |n: &str| -> Result<ParamValue, ParamError> {
+            let v = m
+                .get(n)
+                .ok_or_else(|| ParamError::Missing { name: n.to_string() })?;
             check(n, v)
         };
-        let f = |n: &str| -> Result<f64, String> { Ok(get(n)?.as_f64().unwrap_or_default()) };
-        let i = |n: &str| -> Result<usize, String> {
+        let f = |n: &str| -> Result<f64, ParamError> { Ok(get(n)?.as_f64().unwrap_or_default()) };
+        let i = |n: &str| -> Result<usize, ParamError> {
             match get(n)? {
                 ParamValue::Integer(i) => Ok(i.max(0) as usize),
-                _ => Err(format!("'{n}' must be an integer")),
+                _ => Err(ParamError::NotInteger { name: n.to_string() }),
             }
         };
-        let s = |n: &str| -> Result<String, String> {
+        let s = |n: &str| -> Result<String, ParamError> {
             Ok(get(n)?.as_str().unwrap_or_default().to_string())
         };
-        let b = |n: &str| -> Result<bool, String> { Ok(get(n)?.as_bool().unwrap_or_default()) };
+        let b =
+            |n: &str| -> Result<bool, ParamError> { Ok(get(n)?.as_bool().unwrap_or_default()) };
         let out = Self {
             frame_id: s("frame_id")?,
             state_rate: f("state_rate")?,
@@ -643,10 +740,10 @@ impl Settings {
                 .unwrap_or(false),
         };
         if out.kinematics_min_angle >= out.kinematics_max_angle {
-            return Err(format!(
-                "'kinematics.min_angle' ({:?}) must be below 'kinematics.max_angle' ({:?})",
-                out.kinematics_min_angle, out.kinematics_max_angle
-            ));
+            return Err(ParamError::AngleOrder {
+                min: out.kinematics_min_angle,
+                max: out.kinematics_max_angle,
+            });
         }
         Ok(out)
     }
@@ -655,7 +752,7 @@ impl Settings {
     /// (the caller warns and ignores them); bad values are errors.
     pub fn initial_values(
         overrides: &BTreeMap<String, ParamValue>,
-    ) -> Result<(BTreeMap<String, ParamValue>, Vec<String>), String> {
+    ) -> Result<(BTreeMap<String, ParamValue>, Vec<String>), ParamError> {
         let mut m: BTreeMap<String, ParamValue> = declarations()
             .into_iter()
             .map(|d| (d.name.to_string(), d.default))
@@ -765,7 +862,7 @@ mod tests {
             ("marker_samples", Integer(100_000)),
             ("frame_id", String("x".repeat(1_000_000))),
         ] {
-            let e = check(n, &v).unwrap_err();
+            let e = check(n, &v).unwrap_err().to_string();
             assert!(e.len() < 300 && e.contains(n), "{n}: {e}");
         }
         assert!(check("frame_id", &String("x".repeat(256))).is_ok());
@@ -776,9 +873,20 @@ mod tests {
         let (m, _) = Settings::initial_values(&BTreeMap::new()).unwrap();
         // start-up-only: refused even with the current value, with the reason
         let e = check_runtime("shm.enable", &ParamValue::Bool(true), &m).unwrap_err();
+        assert!(
+            matches!(&e, ParamError::StartupOnly { name, .. } if name == "shm.enable"),
+            "{e:?}"
+        );
+        let e = e.to_string();
         assert!(e.contains("start-up") && e.contains("shared-memory"), "{e}");
         // angles stay ordered
-        assert!(check_runtime("kinematics.min_angle", &ParamValue::Double(4.0), &m).is_err());
+        assert_eq!(
+            check_runtime("kinematics.min_angle", &ParamValue::Double(4.0), &m),
+            Err(ParamError::AngleOrder {
+                min: 4.0,
+                max: m["kinematics.max_angle"].as_f64().unwrap()
+            })
+        );
         assert!(check_runtime("kinematics.min_angle", &ParamValue::Double(-1.0), &m).is_ok());
         // integers for doubles
         assert_eq!(

@@ -66,7 +66,7 @@ pub fn run(args: NodeArgs) -> anyhow::Result<()> {
         );
     }
     let opts = myolattice::ros::NodeRunOptions {
-        backend: myolattice::ros::backend::BackendSpec {
+        backend: myolattice::ros::BackendSpec {
             model: args.model,
             config: args.config,
             synthetic: args.synthetic,
