@@ -10,9 +10,9 @@ use myolattice::interfaces::geometry_msgs::WrenchStamped;
 use myolattice::interfaces::myolattice::{ControlLattice, FibreStates, MuscleState};
 use myolattice::interfaces::visualization_msgs::MarkerArray;
 use myolattice::model::MuscleModel;
-use myolattice::ros::{MuscleBackend, SyntheticMuscle};
 use myolattice::ros::input::{ActivationInput, InputConfig};
 use myolattice::ros::settings::Settings;
+use myolattice::ros::{MuscleBackend, SyntheticMuscle};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {

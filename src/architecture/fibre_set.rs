@@ -38,15 +38,27 @@ impl LengthUnit {
     }
 }
 
+/// A length unit name that is neither metres nor millimetres.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::LengthUnit;
+/// let e = "cubits".parse::<LengthUnit>().unwrap_err();
+/// assert_eq!(e.to_string(), "unknown length unit 'cubits' (use m or mm)");
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown length unit '{0}' (use m or mm)")]
+pub struct UnknownLengthUnit(pub String);
+
 impl std::str::FromStr for LengthUnit {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownLengthUnit;
+    fn from_str(s: &str) -> Result<Self, UnknownLengthUnit> {
         match s.trim().to_ascii_lowercase().as_str() {
             "m" | "metre" | "metres" | "meter" | "meters" => Ok(LengthUnit::Metre),
             "mm" | "millimetre" | "millimetres" | "millimeter" | "millimeters" => {
                 Ok(LengthUnit::Millimetre)
             }
-            other => Err(format!("unknown length unit '{other}' (use m or mm)")),
+            other => Err(UnknownLengthUnit(other.to_string())),
         }
     }
 }

@@ -30,7 +30,8 @@ pub use cvsf::{
     FibreCurve, FoldDiagnosis, NoiseLevel, ParametricVolume, CHECK_GRID,
 };
 pub use fibre_set::{
-    Fibre, FibreSet, FibreSetError, Layer, LengthUnit, COINCIDENT_TOLERANCE, DEFAULT_REGION,
+    Fibre, FibreSet, FibreSetError, Layer, LengthUnit, UnknownLengthUnit, COINCIDENT_TOLERANCE,
+    DEFAULT_REGION,
 };
 pub use fit::{
     cvsf_at_points, estimate_noise, fit_auto_lattice, fit_cvsf, fit_fibre_set, fit_prepared,

@@ -27,7 +27,7 @@ pub mod writer;
 use std::path::{Path, PathBuf};
 
 pub use qos::Qos;
-pub use reader::{decode_cdr, BagReader, RawMessage, TopicInfo};
+pub use reader::{decode_cdr, BagReader, CdrDecodeError, RawMessage, TopicInfo};
 pub use recorder::{topics, RecorderConfig, SimulationRecorder};
 pub use replay::{emg_from_bag, ActivationTrack};
 pub use writer::{BagSink, BagSummary, BagWriter, TopicId, CHUNK_SIZE, RESERVE_FILE};
@@ -150,14 +150,15 @@ pub enum BagError {
         message: String,
     },
     /// A message could not be decoded.
-    #[error("topic {topic}, message {index}: {message}")]
+    #[error("topic {topic}, message {index}")]
     Decode {
         /// Topic name.
         topic: String,
         /// 0-based message index on the topic.
         index: usize,
-        /// The error.
-        message: String,
+        /// Why it does not decode.
+        #[source]
+        source: reader::CdrDecodeError,
     },
     /// A message holds values that cannot drive the model.
     #[error("topic {topic}, message {index}: {message}")]

@@ -209,10 +209,10 @@ impl BagReader {
         let mut index = 0usize;
         self.for_each(|t, time, data, _| {
             if t == topic {
-                let m = decode_cdr::<M>(data).map_err(|message| BagError::Decode {
+                let m = decode_cdr::<M>(data).map_err(|source| BagError::Decode {
                     topic: topic.to_string(),
                     index,
-                    message,
+                    source,
                 })?;
                 out.push((time, m));
                 index += 1;
@@ -224,20 +224,44 @@ impl BagReader {
     }
 }
 
+/// Why a CDR payload cannot be decoded.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{decode_cdr, CdrDecodeError};
+/// let e = decode_cdr::<f64>(&[0x00, 0x07, 0, 0]).unwrap_err();
+/// assert!(matches!(e, CdrDecodeError::Encapsulation { .. }));
+/// assert!(e.to_string().contains("[00, 07, 00, 00]"));
+/// ```
+#[derive(Debug, thiserror::Error)]
+pub enum CdrDecodeError {
+    /// The first 4 bytes are no CDR encapsulation header.
+    #[error("unsupported encapsulation header {header:02x?} (expected CDR, 00 01 or 00 00)")]
+    Encapsulation {
+        /// The first (up to 4) bytes.
+        header: Vec<u8>,
+    },
+    /// The body does not decode as the message type.
+    #[error("CDR body does not decode as the message type")]
+    Body(#[source] cdr_encoding::Error),
+}
+
 /// Decode a CDR payload with its encapsulation header (little or big endian).
-pub fn decode_cdr<M: DeserializeOwned>(data: &[u8]) -> Result<M, String> {
+///
+/// # Failures
+/// [`CdrDecodeError`]: an unknown encapsulation header, or a body that is not an `M`.
+pub fn decode_cdr<M: DeserializeOwned>(data: &[u8]) -> Result<M, CdrDecodeError> {
     match data {
         [0x00, 0x01, _, _, body @ ..] => {
             cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(body)
                 .map(|(m, _)| m)
-                .map_err(|e| e.to_string())
+                .map_err(CdrDecodeError::Body)
         }
         [0x00, 0x00, _, _, body @ ..] => cdr_encoding::from_bytes::<M, byteorder::BigEndian>(body)
             .map(|(m, _)| m)
-            .map_err(|e| e.to_string()),
-        _ => Err(format!(
-            "unsupported encapsulation header {:02x?} (expected CDR, 00 01 or 00 00)",
-            &data[..data.len().min(4)]
-        )),
+            .map_err(CdrDecodeError::Body),
+        _ => Err(CdrDecodeError::Encapsulation {
+            header: data[..data.len().min(4)].to_vec(),
+        }),
     }
 }

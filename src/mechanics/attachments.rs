@@ -36,7 +36,7 @@ pub(crate) enum Dof {
 /// edge of the insertion face or the face itself.
 ///
 /// # Failures
-/// [`MechanicsError::Model`] or [`MechanicsError::Config`] naming the face or field.
+/// [`MechanicsError::AttachmentFaces`] or [`MechanicsError::Config`] naming the face or field.
 pub(crate) fn check_ends(
     model: &MuscleModel,
     config: &MechanicsConfig,
@@ -45,10 +45,10 @@ pub(crate) fn check_ends(
         (model.origin, model.insertion),
         (Face::U0, Face::U1) | (Face::U1, Face::U0)
     ) {
-        return Err(MechanicsError::Model(format!(
-            "origin and insertion must be the fibre-end faces U0 and U1 (got {:?} and {:?})",
-            model.origin, model.insertion
-        )));
+        return Err(MechanicsError::AttachmentFaces {
+            origin: model.origin,
+            insertion: model.insertion,
+        });
     }
     let edge = config.insertion.tendon_edge;
     if edge.axis() == 0 && edge != model.insertion {

@@ -65,7 +65,7 @@ impl Integrator {
     /// elements' `matrix`, and factorises it (and its sliding variant).
     ///
     /// # Failures
-    /// [`MechanicsError::Model`] when a matrix is not positive definite.
+    /// [`MechanicsError::NotPositiveDefinite`] when a matrix is not positive definite.
     pub(crate) fn new(
         config: &MechanicsConfig,
         att: &Attachments,
@@ -107,9 +107,10 @@ impl Integrator {
             }
         }
         let system = BandedCholesky::factor(nf, bw, &band).map_err(|row| {
-            MechanicsError::Model(format!(
-                "system matrix not positive definite at free point {row}"
-            ))
+            MechanicsError::NotPositiveDefinite {
+                system: "system",
+                row,
+            }
         })?;
         let mut slide_rows = Vec::new();
         for (f, &p) in free.iter().enumerate() {
@@ -132,9 +133,10 @@ impl Integrator {
                 }
             }
             Some(BandedCholesky::factor(nf, bw, &band_e).map_err(|row| {
-                MechanicsError::Model(format!(
-                    "sliding system matrix not positive definite at free point {row}"
-                ))
+                MechanicsError::NotPositiveDefinite {
+                    system: "sliding system",
+                    row,
+                }
             })?)
         };
         let along = if config.origin.sliding || config.insertion.sliding {

@@ -122,10 +122,11 @@ impl Lattice {
             }
         }
         let total: f64 = cell_volume.iter().sum();
-        if cell_volume.iter().any(|&c| c.is_nan() || c <= 0.0) {
-            return Err(MechanicsError::Model(
-                "a lattice cell has non-positive rest volume".into(),
-            ));
+        if let Some(n) = cell_volume.iter().position(|&c| c.is_nan() || c <= 0.0) {
+            return Err(MechanicsError::CellVolume {
+                cell: [n % nu, (n / nu) % nv, n / (nu * nv)],
+                volume: cell_volume[n],
+            });
         }
         for c in &mut cell_volume {
             *c *= rest_volume / total;

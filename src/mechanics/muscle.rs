@@ -71,9 +71,52 @@ pub enum MechanicsError {
     /// The collocation operator cannot be built.
     #[error(transparent)]
     Fit(#[from] FitError),
-    /// The model does not suit the mechanics.
-    #[error("model: {0}")]
-    Model(String),
+    /// The model's rest volume is not positive.
+    #[error("model: rest volume {volume:e} m³ is not positive")]
+    RestVolume {
+        /// The rest volume (m³).
+        volume: f64,
+    },
+    /// An aponeurosis on a face the mechanics does not support.
+    #[error("model: aponeurosis face {face:?}: only the fibre-end faces U0/U1 are supported")]
+    AponeurosisFace {
+        /// The face (`aponeuroses[]` of the model).
+        face: crate::model::Face,
+    },
+    /// Origin and insertion are not the two fibre-end faces.
+    #[error("model: origin and insertion must be the fibre-end faces U0 and U1 (got {origin:?} and {insertion:?})")]
+    AttachmentFaces {
+        /// The model's origin face.
+        origin: crate::model::Face,
+        /// The model's insertion face.
+        insertion: crate::model::Face,
+    },
+    /// A cell of the sampling lattice has no positive rest volume.
+    #[error(
+        "model: the lattice cell at (i,j,k) = {cell:?} has non-positive rest volume {volume:e} m³"
+    )]
+    CellVolume {
+        /// The cell's lattice index.
+        cell: [usize; 3],
+        /// Its rest volume (m³).
+        volume: f64,
+    },
+    /// A corner of a lattice cell is degenerate (its edges are not independent).
+    #[error("model: corner {corner} of the lattice cell at (i,j,k) = {cell:?} is degenerate")]
+    DegenerateCorner {
+        /// The cell's lattice index.
+        cell: [usize; 3],
+        /// The corner (bit 0: +u, bit 1: +v, bit 2: +w).
+        corner: usize,
+    },
+    /// An integrator system matrix is not positive definite.
+    #[error("model: {system} matrix not positive definite at free point {row}")]
+    NotPositiveDefinite {
+        /// `system` or `sliding system`.
+        system: &'static str,
+        /// The free point whose pivot failed.
+        row: usize,
+    },
     /// Wrong number of group excitations.
     #[error("expected {expected} excitation values (one per group: {names}), got {got}")]
     GroupCount {

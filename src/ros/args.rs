@@ -398,7 +398,7 @@ impl RosArgs {
         }
         validate_token(&name).map_err(|reason| RosArgsError::InvalidName {
             name: name.clone(),
-            reason,
+            reason: reason.to_string(),
         })?;
         let mut namespace = default_namespace.to_string();
         for r in &self.remaps {
@@ -463,18 +463,31 @@ impl RosArgs {
     }
 }
 
-fn validate_token(t: &str) -> Result<(), String> {
+/// Why a token of a ROS name is invalid.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+enum TokenError {
+    #[error("empty token")]
+    Empty,
+    #[error("token '{0}' may only hold letters, digits and '_'")]
+    BadChar(String),
+    #[error("token '{0}' starts with a digit")]
+    LeadingDigit(String),
+    #[error("token '{0}' holds repeated '_'")]
+    RepeatedUnderscore(String),
+}
+
+fn validate_token(t: &str) -> Result<(), TokenError> {
     if t.is_empty() {
-        return Err("empty token".into());
+        return Err(TokenError::Empty);
     }
     if !t.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-        return Err(format!("token '{t}' may only hold letters, digits and '_'"));
+        return Err(TokenError::BadChar(t.to_string()));
     }
     if t.starts_with(|c: char| c.is_ascii_digit()) {
-        return Err(format!("token '{t}' starts with a digit"));
+        return Err(TokenError::LeadingDigit(t.to_string()));
     }
     if t.contains("__") {
-        return Err(format!("token '{t}' holds repeated '_'"));
+        return Err(TokenError::RepeatedUnderscore(t.to_string()));
     }
     Ok(())
 }
@@ -491,7 +504,7 @@ fn validate_absolute(name: &str) -> Result<(), RosArgsError> {
         return Err(err("empty name".into()));
     }
     for tok in rest.split('/') {
-        validate_token(tok).map_err(err)?;
+        validate_token(tok).map_err(|e| err(e.to_string()))?;
     }
     Ok(())
 }

@@ -162,7 +162,11 @@ mod tests {
         let e = load_backend(&spec).err().unwrap();
         assert!(matches!(e, BackendError::ModelFile { .. }), "{e:?}");
         assert!(e.to_string().contains("/nonexistent/m.yaml"));
-        let io = e.source().unwrap().downcast_ref::<std::io::Error>().unwrap();
+        let io = e
+            .source()
+            .unwrap()
+            .downcast_ref::<std::io::Error>()
+            .unwrap();
         assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
     }
 

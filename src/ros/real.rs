@@ -6,7 +6,9 @@
 use super::backend::{BackendInfo, BackendStepError, MuscleBackend};
 use super::factory::BackendError;
 use crate::interfaces::myolattice::ModelInfo;
-use crate::mechanics::{JointCoupling, MechanicsConfig, Muscle, MuscleState, Stepper, StepperError};
+use crate::mechanics::{
+    JointCoupling, MechanicsConfig, Muscle, MuscleState, Stepper, StepperError,
+};
 use crate::model::MuscleModel;
 use nalgebra::Vector3;
 use std::path::Path;
@@ -68,7 +70,12 @@ pub(crate) fn reference_length(coupling: &JointCoupling) -> f64 {
 
 /// Joint torques (N·m) of a tendon `tension` (N) at `angles` into `out` (one per joint);
 /// non-finite results become 0. Allocates nothing.
-pub(crate) fn joint_torques(coupling: &JointCoupling, angles: &[f64], tension: f64, out: &mut [f64]) {
+pub(crate) fn joint_torques(
+    coupling: &JointCoupling,
+    angles: &[f64],
+    tension: f64,
+    out: &mut [f64],
+) {
     coupling.torques(angles, tension, out);
     if !out.iter().all(|t| t.is_finite()) {
         out.iter_mut().for_each(|t| *t = 0.0);
@@ -228,7 +235,110 @@ mod tests {
         let e = b.set_group_excitations(&vec![0.5; n + 1]).unwrap_err();
         assert!(matches!(e, BackendStepError::Excitation(_)), "{e:?}");
         let src = e.source().unwrap().to_string();
-        assert!(src.contains(&format!("expected {n} excitation values")), "{src}");
+        assert!(
+            src.contains(&format!("expected {n} excitation values")),
+            "{src}"
+        );
         assert!(src.contains(&format!("got {}", n + 1)), "{src}");
+    }
+
+    fn block() -> MuscleModel {
+        let solid = crate::spline::BSplineSolid::from_box(
+            [4, 4, 5],
+            [3, 3, 3],
+            Vector3::zeros(),
+            Vector3::new(0.02, 0.04, 0.08),
+        );
+        MuscleModel::new("block", "posterior", solid)
+    }
+
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut s = e.to_string();
+        let mut cur = e.source();
+        while let Some(c) = cur {
+            s.push_str(": ");
+            s.push_str(&c.to_string());
+            cur = c.source();
+        }
+        s
+    }
+
+    fn muscle_error(model: MuscleModel) -> (BackendError, String) {
+        let e = build(model, "test.yaml".into(), None).err().unwrap();
+        let c = chain(&e);
+        (e, c)
+    }
+
+    #[test]
+    fn wrong_attachment_faces_are_named() {
+        let mut m = block();
+        m.origin = crate::model::Face::V0;
+        let (e, c) = muscle_error(m);
+        let BackendError::Muscle { source, .. } = &e else {
+            panic!("{e:?}")
+        };
+        assert!(matches!(
+            source,
+            crate::mechanics::MechanicsError::AttachmentFaces {
+                origin: crate::model::Face::V0,
+                ..
+            }
+        ));
+        assert!(
+            c.starts_with(
+                "cannot build the muscle of model 'block' (test.yaml): model: origin and insertion"
+            ),
+            "{c}"
+        );
+        assert!(c.contains("got V0 and U1"), "{c}");
+    }
+
+    #[test]
+    fn unsupported_aponeurosis_face_is_named() {
+        let mut m = block();
+        m.aponeuroses = vec![crate::model::Face::W1];
+        let (e, c) = muscle_error(m);
+        assert!(
+            matches!(
+                &e,
+                BackendError::Muscle {
+                    source: crate::mechanics::MechanicsError::AponeurosisFace {
+                        face: crate::model::Face::W1
+                    },
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(c.contains("aponeurosis face W1"), "{c}");
+    }
+
+    #[test]
+    fn mechanics_model_errors_name_the_cell_corner_and_system() {
+        use crate::mechanics::MechanicsError as M;
+        let e = M::CellVolume {
+            cell: [1, 2, 3],
+            volume: -1e-9,
+        };
+        assert!(e.to_string().contains("(i,j,k) = [1, 2, 3]"), "{e}");
+        assert!(e.to_string().contains("-1e-9"), "{e}");
+        let e = M::DegenerateCorner {
+            cell: [0, 1, 0],
+            corner: 5,
+        };
+        assert!(e
+            .to_string()
+            .contains("corner 5 of the lattice cell at (i,j,k) = [0, 1, 0]"));
+        let e = M::NotPositiveDefinite {
+            system: "sliding system",
+            row: 17,
+        };
+        assert_eq!(
+            e.to_string(),
+            "model: sliding system matrix not positive definite at free point 17"
+        );
+        assert!(M::RestVolume { volume: 0.0 }
+            .to_string()
+            .contains("rest volume 0e0"));
     }
 }

@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 /// use myolattice::ros::settings::{check, ParamError};
 /// let e = check("state_rate", &ParamValue::String("fast".into())).unwrap_err();
 /// assert!(matches!(e, ParamError::WrongType { .. }));
-/// assert_eq!(e.to_string(), "'state_rate' must be a double (like 1000.0), got a string 'fast'");
+/// assert_eq!(e.to_string(), "'state_rate' must be a double (like 1000), got a string 'fast'");
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
@@ -560,8 +560,7 @@ pub fn check(name: &str, value: &ParamValue) -> Result<ParamValue, ParamError> {
             _ => Err(ParamError::SimTimeNotBool),
         };
     }
-    let decl = declaration(name)
-        .ok_or_else(|| ParamError::Unknown {
+    let decl = declaration(name).ok_or_else(|| ParamError::Unknown {
         name: truncate_for_log(name),
     })?;
     let v = match (&decl.default, value) {
@@ -634,10 +633,13 @@ pub fn check_runtime(
             return Err(ParamError::StartupOnly {
                 name: name.to_string(),
                 why: match name {
-                    "shm.enable" | "shm.max_subscribers" | "shm.prefix" | "shm.root_path" =>
-                        "the shared-memory services are created once, when the node starts",
+                    "shm.enable" | "shm.max_subscribers" | "shm.prefix" | "shm.root_path" => {
+                        "the shared-memory services are created once, when the node starts"
+                    }
                     "model" => "the muscle is built once, when the node starts",
-                    "reset_service_mapping" => "the ~/reset service is created once, when the node starts",
+                    "reset_service_mapping" => {
+                        "the ~/reset service is created once, when the node starts"
+                    }
                     "parameters_read_only" => "it guards the parameters themselves",
                     _ => "it is read once, when the node starts",
                 },
@@ -679,23 +681,24 @@ impl Settings {
     /// [`ParamError`] for the first missing or invalid value.
     pub fn from_map(m: &BTreeMap<String, ParamValue>) -> Result<Self, ParamError> {
         let get = |n: &str| -> Result<ParamValue, ParamError> {
-            let v = m
-                .get(n)
-                .ok_or_else(|| ParamError::Missing { name: n.to_string() })?;
+            let v = m.get(n).ok_or_else(|| ParamError::Missing {
+                name: n.to_string(),
+            })?;
             check(n, v)
         };
         let f = |n: &str| -> Result<f64, ParamError> { Ok(get(n)?.as_f64().unwrap_or_default()) };
         let i = |n: &str| -> Result<usize, ParamError> {
             match get(n)? {
                 ParamValue::Integer(i) => Ok(i.max(0) as usize),
-                _ => Err(ParamError::NotInteger { name: n.to_string() }),
+                _ => Err(ParamError::NotInteger {
+                    name: n.to_string(),
+                }),
             }
         };
         let s = |n: &str| -> Result<String, ParamError> {
             Ok(get(n)?.as_str().unwrap_or_default().to_string())
         };
-        let b =
-            |n: &str| -> Result<bool, ParamError> { Ok(get(n)?.as_bool().unwrap_or_default()) };
+        let b = |n: &str| -> Result<bool, ParamError> { Ok(get(n)?.as_bool().unwrap_or_default()) };
         let out = Self {
             frame_id: s("frame_id")?,
             state_rate: f("state_rate")?,

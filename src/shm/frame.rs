@@ -314,27 +314,82 @@ impl ShmLayout {
     }
 }
 
+/// What makes a received frame header inconsistent (each names the header field).
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{check_header, FrameError, ShmFrameHeader};
+/// let e = check_header(&ShmFrameHeader::default(), 0).unwrap_err();
+/// assert!(matches!(e, FrameError::Magic { found: 0 }));
+/// assert!(e.to_string().starts_with("header.magic is 0x00000000"));
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum FrameError {
+    /// `header.magic` is not "MYOL".
+    #[error("header.magic is {found:#010x}, expected {MAGIC:#010x} (\"MYOL\")")]
+    Magic {
+        /// The value found.
+        found: u32,
+    },
+    /// `header.layout_version` is not the one this reader understands.
+    #[error("header.layout_version is {found}, this reader understands {LAYOUT_VERSION}")]
+    LayoutVersion {
+        /// The value found.
+        found: u32,
+    },
+    /// `header.header_size` is not the size of [`ShmFrameHeader`].
+    #[error("header.header_size is {found}, expected {expected}")]
+    HeaderSize {
+        /// The value found.
+        found: u32,
+        /// `size_of::<ShmFrameHeader>()`.
+        expected: usize,
+    },
+    /// A derived header field disagrees with the header's sizes.
+    #[error("header.{field} is {found}, expected {expected} from the header's sizes")]
+    Field {
+        /// The field.
+        field: &'static str,
+        /// The value found.
+        found: u64,
+        /// The value the sizes give.
+        expected: u64,
+    },
+    /// The payload is shorter than `header.payload_len`.
+    #[error("payload holds {found} words, header.payload_len says {expected}")]
+    ShortPayload {
+        /// Words in the payload.
+        found: usize,
+        /// Words the layout needs.
+        expected: usize,
+    },
+    /// `header.joint_torque_count` is above [`MAX_JOINT_TORQUES`].
+    #[error("header.joint_torque_count is {found}, at most {MAX_JOINT_TORQUES}")]
+    JointTorqueCount {
+        /// The value found.
+        found: u32,
+    },
+}
+
 /// Checks that a received header is a self-consistent version-1 header and
-/// returns its layout, or a description of what is wrong.
-pub fn check_header(h: &ShmFrameHeader, slice_len: usize) -> Result<ShmLayout, String> {
+/// returns its layout.
+///
+/// # Failures
+/// [`FrameError`] naming the first inconsistent field.
+pub fn check_header(h: &ShmFrameHeader, slice_len: usize) -> Result<ShmLayout, FrameError> {
     if h.magic != MAGIC {
-        return Err(format!(
-            "header.magic is {:#010x}, expected {:#010x} (\"MYOL\")",
-            h.magic, MAGIC
-        ));
+        return Err(FrameError::Magic { found: h.magic });
     }
     if h.layout_version != LAYOUT_VERSION {
-        return Err(format!(
-            "header.layout_version is {}, this reader understands {}",
-            h.layout_version, LAYOUT_VERSION
-        ));
+        return Err(FrameError::LayoutVersion {
+            found: h.layout_version,
+        });
     }
     if h.header_size as usize != core::mem::size_of::<ShmFrameHeader>() {
-        return Err(format!(
-            "header.header_size is {}, expected {}",
-            h.header_size,
-            core::mem::size_of::<ShmFrameHeader>()
-        ));
+        return Err(FrameError::HeaderSize {
+            found: h.header_size,
+            expected: core::mem::size_of::<ShmFrameHeader>(),
+        });
     }
     let layout = ShmLayout::from_header(h);
     let checks: [(&str, u64, u64); 6] = [
@@ -359,22 +414,23 @@ pub fn check_header(h: &ShmFrameHeader, slice_len: usize) -> Result<ShmLayout, S
     ];
     for (field, found, expected) in checks {
         if found != expected {
-            return Err(format!(
-                "header.{field} is {found}, expected {expected} from the header's sizes"
-            ));
+            return Err(FrameError::Field {
+                field,
+                found,
+                expected,
+            });
         }
     }
     if slice_len < layout.payload_len() {
-        return Err(format!(
-            "payload holds {slice_len} words, header.payload_len says {}",
-            layout.payload_len()
-        ));
+        return Err(FrameError::ShortPayload {
+            found: slice_len,
+            expected: layout.payload_len(),
+        });
     }
     if h.joint_torque_count as usize > MAX_JOINT_TORQUES {
-        return Err(format!(
-            "header.joint_torque_count is {}, at most {MAX_JOINT_TORQUES}",
-            h.joint_torque_count
-        ));
+        return Err(FrameError::JointTorqueCount {
+            found: h.joint_torque_count,
+        });
     }
     Ok(layout)
 }
@@ -534,14 +590,25 @@ mod tests {
         assert_eq!(check_header(&h, layout.payload_len()), Ok(layout));
         let mut bad = h;
         bad.n_fibres = 6;
-        assert!(check_header(&bad, 1000)
-            .unwrap_err()
-            .contains("payload_len"));
+        assert_eq!(
+            check_header(&bad, 1000),
+            Err(FrameError::Field {
+                field: "payload_len",
+                found: layout.payload_len() as u64,
+                expected: ShmLayout {
+                    n_fibres: 6,
+                    ..layout
+                }
+                .payload_len() as u64,
+            })
+        );
         let mut bad = h;
         bad.layout_version = 2;
-        assert!(check_header(&bad, 1000)
-            .unwrap_err()
-            .contains("layout_version"));
-        assert!(check_header(&h, 3).unwrap_err().contains("payload holds 3"));
+        let e = check_header(&bad, 1000).unwrap_err();
+        assert_eq!(e, FrameError::LayoutVersion { found: 2 });
+        assert!(e.to_string().contains("header.layout_version is 2"), "{e}");
+        let e = check_header(&h, 3).unwrap_err();
+        assert!(matches!(e, FrameError::ShortPayload { found: 3, .. }));
+        assert!(e.to_string().contains("payload holds 3"), "{e}");
     }
 }

@@ -84,17 +84,22 @@ impl ShmJointState {
     /// Appends a joint.
     ///
     /// # Failures
-    /// A message when the sample is full or the name is empty, longer than 31 bytes or has a NUL.
-    pub fn push(&mut self, name: &str, position: f64, velocity: f64) -> Result<(), String> {
+    /// [`JointSampleError::Full`] when the sample is full, [`JointSampleError::BadName`] when
+    /// the name is empty, longer than 31 bytes or has a NUL.
+    pub fn push(
+        &mut self,
+        name: &str,
+        position: f64,
+        velocity: f64,
+    ) -> Result<(), JointSampleError> {
         let n = self.count as usize;
         if n >= MAX_SHM_JOINTS {
-            return Err(format!("at most {MAX_SHM_JOINTS} joints"));
+            return Err(JointSampleError::Full);
         }
         if name.is_empty() || name.len() >= JOINT_NAME_BYTES || name.contains('\0') {
-            return Err(format!(
-                "joint name {name:?} must be 1 to {} bytes without NUL",
-                JOINT_NAME_BYTES - 1
-            ));
+            return Err(JointSampleError::BadName {
+                name: name.to_string(),
+            });
         }
         self.names[n] = [0; JOINT_NAME_BYTES];
         self.names[n][..name.len()].copy_from_slice(name.as_bytes());
@@ -132,19 +137,51 @@ impl ShmJointState {
     /// Checks magic and count.
     ///
     /// # Failures
-    /// What is wrong.
-    pub fn check(&self) -> Result<(), String> {
+    /// [`JointSampleError::Magic`] or [`JointSampleError::Count`].
+    pub fn check(&self) -> Result<(), JointSampleError> {
         if self.magic != JOINT_MAGIC {
-            return Err(format!(
-                "magic {:#018x}, expected {JOINT_MAGIC:#018x}",
-                self.magic
-            ));
+            return Err(JointSampleError::Magic { found: self.magic });
         }
         if self.count as usize > MAX_SHM_JOINTS {
-            return Err(format!("count {} > {MAX_SHM_JOINTS}", self.count));
+            return Err(JointSampleError::Count { count: self.count });
         }
         Ok(())
     }
+}
+
+/// What is wrong with a joint-state sample, or with a joint pushed into one.
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{JointSampleError, ShmJointState};
+/// let mut js = ShmJointState::new();
+/// let e = js.push("", 0.0, 0.0).unwrap_err();
+/// assert!(matches!(e, JointSampleError::BadName { .. }));
+/// assert!(e.to_string().contains("joint name \"\""));
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum JointSampleError {
+    /// The sample already holds [`MAX_SHM_JOINTS`] joints.
+    #[error("at most {MAX_SHM_JOINTS} joints")]
+    Full,
+    /// A joint name is empty, too long or holds a NUL.
+    #[error("joint name {name:?} must be 1 to {} bytes without NUL", JOINT_NAME_BYTES - 1)]
+    BadName {
+        /// The name.
+        name: String,
+    },
+    /// The sample's magic number is not [`JOINT_MAGIC`].
+    #[error("magic {found:#018x}, expected {JOINT_MAGIC:#018x}")]
+    Magic {
+        /// The value found.
+        found: u64,
+    },
+    /// The sample's joint count is above [`MAX_SHM_JOINTS`].
+    #[error("count {count} > {MAX_SHM_JOINTS}")]
+    Count {
+        /// The count found.
+        count: u32,
+    },
 }
 
 type Svc = iceoryx2::service::ipc_threadsafe::Service;
@@ -180,6 +217,7 @@ pub struct ShmJointPublisher {
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, ShmJointState, ()>,
     _node: Node<Svc>,
     sequence: u64,
+    service_name: String,
 }
 
 impl ShmJointPublisher {
@@ -205,6 +243,7 @@ impl ShmJointPublisher {
             _service: service,
             _node: node,
             sequence: 0,
+            service_name: config.service_name.clone(),
         })
     }
 
@@ -217,7 +256,7 @@ impl ShmJointPublisher {
         s.magic = JOINT_MAGIC;
         s.sequence = self.sequence;
         self.publisher.send_copy(s).map_err(|e| ShmError::Iceoryx {
-            service: String::new(),
+            service: self.service_name.clone(),
             operation: "send joint state",
             reason: format!("{e:?}"),
         })?;
@@ -286,10 +325,9 @@ impl ShmJointSubscriber {
             }
         }
         if let Some(s) = &newest {
-            s.check().map_err(|reason| ShmError::Iceoryx {
+            s.check().map_err(|source| ShmError::BadJointSample {
                 service: self.service_name.clone(),
-                operation: "check joint state",
-                reason,
+                source,
             })?;
         }
         Ok(newest)
@@ -319,8 +357,38 @@ mod tests {
         assert_eq!(s.find("ankle_angle_r"), Some((-0.2, 0.0)));
         assert_eq!(s.find("hip"), None);
         assert!(s.push("", 0.0, 0.0).is_err());
-        assert!(s.push(&"x".repeat(32), 0.0, 0.0).is_err());
+        let long = "x".repeat(32);
+        let e = s.push(&long, 0.0, 0.0).unwrap_err();
+        assert_eq!(e, JointSampleError::BadName { name: long.clone() });
+        assert!(e.to_string().contains(&long) && e.to_string().contains("1 to 31 bytes"));
         s.magic = 1;
-        assert!(s.check().is_err());
+        let e = s.check().unwrap_err();
+        assert_eq!(e, JointSampleError::Magic { found: 1 });
+        assert!(e.to_string().starts_with("magic 0x0000000000000001"), "{e}");
+        s.magic = JOINT_MAGIC;
+        s.count = 99;
+        assert_eq!(s.check(), Err(JointSampleError::Count { count: 99 }));
+        let mut full = ShmJointState::new();
+        for i in 0..MAX_SHM_JOINTS {
+            full.push(&format!("j{i}"), 0.0, 0.0).unwrap();
+        }
+        assert_eq!(full.push("one_more", 0.0, 0.0), Err(JointSampleError::Full));
+    }
+
+    #[test]
+    fn bad_sample_error_names_the_service_and_chains() {
+        use std::error::Error as _;
+        let e = ShmError::BadJointSample {
+            service: "leg/myolattice/shm_joint_state".into(),
+            source: JointSampleError::Count { count: 99 },
+        };
+        assert!(
+            e.to_string().contains("leg/myolattice/shm_joint_state"),
+            "{e}"
+        );
+        assert_eq!(
+            e.source().unwrap().to_string(),
+            format!("count 99 > {MAX_SHM_JOINTS}")
+        );
     }
 }

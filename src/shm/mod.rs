@@ -75,13 +75,13 @@ mod subscriber;
 use std::path::PathBuf;
 
 pub use frame::{
-    check_header, fnv1a64, header_field_offsets, model_hash, model_hash_of, ShmFibre,
+    check_header, fnv1a64, header_field_offsets, model_hash, model_hash_of, FrameError, ShmFibre,
     ShmFrameHeader, ShmLayout, ShmPoint, ShmWord, FIBRE_STRIDE, HEADER_TYPE_NAME, LAYOUT_VERSION,
     MAGIC, MAX_JOINT_TORQUES, POINT_STRIDE, WORD_TYPE_NAME,
 };
 pub use joint_input::{
-    ShmJointPublisher, ShmJointState, ShmJointSubscriber, JOINT_MAGIC, JOINT_MAX_PUBLISHERS,
-    JOINT_NAME_BYTES, MAX_SHM_JOINTS,
+    JointSampleError, ShmJointPublisher, ShmJointState, ShmJointSubscriber, JOINT_MAGIC,
+    JOINT_MAX_PUBLISHERS, JOINT_NAME_BYTES, MAX_SHM_JOINTS,
 };
 pub use publisher::ShmPublisher;
 pub use subscriber::{ShmFrame, ShmSubscriber};
@@ -153,6 +153,15 @@ pub enum ShmError {
         operation: &'static str,
         /// What iceoryx2 reported.
         reason: String,
+    },
+    /// A received joint-state sample is malformed.
+    #[error("malformed joint-state sample on shm service {service:?}")]
+    BadJointSample {
+        /// Service name.
+        service: String,
+        /// What is wrong with it.
+        #[source]
+        source: JointSampleError,
     },
     /// The state to publish does not have the sizes of the publisher's layout.
     #[error("muscle state does not match the shm layout ({expected}): {detail}")]

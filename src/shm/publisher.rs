@@ -68,9 +68,19 @@ pub const CREATOR_KEY: &str = "myolattice.creator";
 /// Its value.
 pub const CREATOR_VALUE: &str = "myolattice.ShmPublisher";
 
-pub(crate) fn creator_attribute() -> Result<(AttributeKey, AttributeValue), String> {
-    let k = AttributeKey::try_from(CREATOR_KEY).map_err(|e| format!("{e:?}"))?;
-    let v = AttributeValue::try_from(CREATOR_VALUE).map_err(|e| format!("{e:?}"))?;
+/// The creator attribute as iceoryx2 types; `service` and `operation` name the failure (which
+/// only an iceoryx2 change in the allowed attribute text could cause).
+pub(crate) fn creator_attribute(
+    service: &str,
+    operation: &'static str,
+) -> Result<(AttributeKey, AttributeValue), ShmError> {
+    let err = |e: &dyn std::fmt::Debug| ShmError::Iceoryx {
+        service: service.to_string(),
+        operation,
+        reason: format!("{e:?}"),
+    };
+    let k = AttributeKey::try_from(CREATOR_KEY).map_err(|e| err(&e))?;
+    let v = AttributeValue::try_from(CREATOR_VALUE).map_err(|e| err(&e))?;
     Ok((k, v))
 }
 
@@ -143,8 +153,7 @@ impl ShmPublisher {
                 other => iox("open service", format!("{other:?}")),
             }
         };
-        let (key, value) =
-            creator_attribute().map_err(|e| iox("define the creator attribute", e))?;
+        let (key, value) = creator_attribute(&config.service_name, "define the creator attribute")?;
         let spec = AttributeSpecifier::new()
             .define(&key, &value)
             .map_err(|e| iox("define the creator attribute", format!("{e:?}")))?;

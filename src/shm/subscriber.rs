@@ -188,11 +188,7 @@ impl ShmSubscriber {
         let _ = node.try_cleanup_dead_nodes();
         let svc = service_name.clone();
         let (key, value) =
-            super::publisher::creator_attribute().map_err(|reason| ShmError::Iceoryx {
-                service: svc.clone(),
-                operation: "require the creator attribute",
-                reason,
-            })?;
+            super::publisher::creator_attribute(&svc, "require the creator attribute")?;
         let verifier = iceoryx2::service::attribute::AttributeVerifier::new()
             .require(&key, &value)
             .map_err(|e| ShmError::Iceoryx {
@@ -337,7 +333,9 @@ impl ShmSubscriber {
             }
         };
         let header = sample.user_header();
-        let checked = check_header(header, sample.payload().len()).and_then(|layout| {
+        let checked = check_header(header, sample.payload().len())
+            .map_err(|e| e.to_string())
+            .and_then(|layout| {
             if let Some(why) = non_finite(header, sample.payload()) {
                 return Err(why);
             }

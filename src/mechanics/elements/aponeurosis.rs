@@ -17,7 +17,7 @@ use crate::model::MuscleModel;
 /// `frozen_origin`: the whole origin face is fixed rigidly.
 ///
 /// # Failures
-/// [`MechanicsError::Model`] for an aponeurosis on a face other than U0/U1.
+/// [`MechanicsError::AponeurosisFace`] for an aponeurosis on a face other than U0/U1.
 pub(crate) fn sheets(
     model: &MuscleModel,
     config: &MechanicsConfig,
@@ -36,9 +36,7 @@ pub(crate) fn sheets(
     let insertion_layer = model.insertion.layer(size);
     for face in &model.aponeuroses {
         if face.axis() != 0 {
-            return Err(MechanicsError::Model(format!(
-                "aponeurosis face {face:?}: only the fibre-end faces U0/U1 are supported"
-            )));
+            return Err(MechanicsError::AponeurosisFace { face: *face });
         }
         let layer = face.layer(size);
         if layer == origin_layer && frozen_origin {

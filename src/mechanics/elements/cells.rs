@@ -127,7 +127,7 @@ impl LatticeCells {
     /// The cells of `lattice` at its rest points.
     ///
     /// # Failures
-    /// [`MechanicsError::Model`] for a degenerate cell corner.
+    /// [`MechanicsError::DegenerateCorner`] for a degenerate cell corner.
     pub(crate) fn new(lattice: &Lattice, tissue: &TissueConfig) -> Result<Self, MechanicsError> {
         let mut cells = Vec::new();
         let mut bounds = Vec::new();
@@ -166,8 +166,9 @@ impl LatticeCells {
                             // parity sign flips exactly the edges that point backwards)
                             let dir = |e: usize| if c & e == 0 { 1.0 } else { -1.0 };
                             let e0 = Matrix3::from_columns(&[a * dir(1), b * dir(2), d * dir(4)]);
-                            let r = e0.try_inverse().ok_or_else(|| {
-                                MechanicsError::Model("a lattice cell corner is degenerate".into())
+                            let r = e0.try_inverse().ok_or(MechanicsError::DegenerateCorner {
+                                cell: [i, j, k],
+                                corner: c,
                             })?;
                             shape[c] = r * r.transpose();
                             let shear_weight = matrix::corner_bound(mc, rest_det[c], &shape[c]);

@@ -35,7 +35,7 @@ impl GlobalVolume {
     /// moves: its share of the boundary integral is a constant.
     ///
     /// # Failures
-    /// [`MechanicsError::Model`] when the rest volume is not positive.
+    /// [`MechanicsError::RestVolume`] when the rest volume is not positive.
     pub(crate) fn new(
         solid: &BSplineSolid,
         model: &MuscleModel,
@@ -48,9 +48,7 @@ impl GlobalVolume {
             op.freeze_face(0, usize::from(model.origin == Face::U1), solid.points());
         }
         if rest.is_nan() || rest <= 0.0 {
-            return Err(MechanicsError::Model(format!(
-                "rest volume {rest:e} m³ is not positive"
-            )));
+            return Err(MechanicsError::RestVolume { volume: rest });
         }
         let n = solid.points().len();
         Ok(Self {

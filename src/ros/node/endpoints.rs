@@ -287,8 +287,8 @@ fn shm_config(s: &Settings, name: String) -> ShmConfig {
 /// use myolattice::ros::node::{shm_joint_service_name, shm_service_name};
 /// let ra = RosArgs::parse(["--ros-args", "-r", "__ns:=/leg"].map(String::from)).unwrap();
 /// let id = ra.node_identity("myolattice", "/").unwrap();
-/// assert_eq!(shm_service_name(&id, Some("soleus")).unwrap(), "leg/myolattice/soleus/shm_state");
-/// assert_eq!(shm_joint_service_name(&id).unwrap(), "leg/myolattice/shm_joint_state");
+/// assert_eq!(shm_service_name(&id, Some("soleus")).unwrap(), "/leg/myolattice/soleus/shm_state");
+/// assert_eq!(shm_joint_service_name(&id).unwrap(), "/leg/myolattice/shm_joint_state");
 /// ```
 pub fn shm_service_name(id: &NodeIdentity, muscle: Option<&str>) -> Result<String, NodeError> {
     use crate::shm::service_name_for;
@@ -378,7 +378,10 @@ mod tests {
         let e = shm_service_name(&id, Some("bad name")).unwrap_err();
         assert!(matches!(e, NodeError::ShmName { .. }), "{e:?}");
         let msg = e.to_string();
-        assert!(msg.contains("/myolattice") && msg.contains("bad name"), "{msg}");
+        assert!(
+            msg.contains("/myolattice") && msg.contains("bad name"),
+            "{msg}"
+        );
         let src = e.source().unwrap();
         assert!(src.is::<Box<crate::shm::ShmError>>());
         assert!(src.to_string().contains("bad name"), "{src}");

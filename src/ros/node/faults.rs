@@ -227,7 +227,9 @@ mod tests {
         c.record(1, &p);
         let v = c.record(2, &p);
         assert_eq!(v, FaultVerdict::Stop(StopReason::InARow { limit: 2 }));
-        let FaultVerdict::Stop(r) = v else { unreachable!() };
+        let FaultVerdict::Stop(r) = v else {
+            unreachable!()
+        };
         assert_eq!(
             r.to_string(),
             "2 failed steps in a row even after resets to rest"

@@ -24,8 +24,8 @@ pub use diagnostics::{MuscleStats, Published};
 pub use discovery::{discovery_from_env, DiscoveryConfig, NAME_COLLISION_WAIT};
 pub use endpoints::{shm_joint_service_name, shm_service_name, Endpoints};
 pub use faults::{
-    blame_kinematic_input, state_is_finite, FaultCounters, FaultPolicy, FaultVerdict,
-    LogThrottle, StopReason, SAVE_EVERY_STEPS,
+    blame_kinematic_input, state_is_finite, FaultCounters, FaultPolicy, FaultVerdict, LogThrottle,
+    StopReason, SAVE_EVERY_STEPS,
 };
 pub use muscle::{MuscleCore, StepOutcome};
 pub use pacing::{publishes_at, steps_per_publish, ClockEvent, Due, Pacer};
@@ -65,7 +65,9 @@ pub enum NodeError {
     #[error("parameter")]
     Parameter(#[source] ParamError),
     /// `--muscles` given with `--model` or `--config`.
-    #[error("--muscles cannot be combined with --model or --config (name them in the muscles file)")]
+    #[error(
+        "--muscles cannot be combined with --model or --config (name them in the muscles file)"
+    )]
     MusclesWithModel,
     /// The muscles of a node do not share one time step.
     #[error("muscle '{muscle}' has dt {dt} s, the first muscle {first} s: all muscles of a node step together")]
@@ -537,8 +539,7 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
                 inputs.shm_joints.is_some(),
             );
         }
-        if lp.settings.marker_rate > 0.0 && now2 - lp.last_marker >= 1.0 / lp.settings.marker_rate
-        {
+        if lp.settings.marker_rate > 0.0 && now2 - lp.last_marker >= 1.0 / lp.settings.marker_rate {
             lp.last_marker = now2;
             let stamp = lp.pacer.stamp();
             for (c, s) in channels.iter_mut().zip(&slots) {
@@ -568,7 +569,10 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         lp.id.fully_qualified(),
         lp.stats.steps,
         lp.stats.skipped_steps,
-        channels.iter().map(|c| c.core.stats.step_errors).sum::<u64>()
+        channels
+            .iter()
+            .map(|c| c.core.stats.step_errors)
+            .sum::<u64>()
     );
     if lp.fatal.is_some() {
         // Let the last ERROR diagnostics reach reliable readers before the writers go.
@@ -661,8 +665,7 @@ impl Loop {
                 StepOutcome::Good(due) => {
                     let core = &mut c.core;
                     if let Some(shm) = c.shm.as_mut() {
-                        if let Err(e) = shm.publish_with_torques(s.backend.state(), &core.torques)
-                        {
+                        if let Err(e) = shm.publish_with_torques(s.backend.state(), &core.torques) {
                             core.stats.shm_errors += 1;
                             if core.stats.shm_errors < 5 {
                                 log::warn!("{}: shared-memory publish failed: {e}", core.label);

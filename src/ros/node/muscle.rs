@@ -301,10 +301,12 @@ mod tests {
         let mut core = MuscleCore::new("m".into(), &b, &s);
         let policy = FaultPolicy::new(s.max_consecutive_faults, 1e-3);
         let fail = || {
-            Err(BackendStepError::Step(crate::mechanics::StepError::NonFinite {
-                step: 1,
-                what: "positions",
-            }))
+            Err(BackendStepError::Step(
+                crate::mechanics::StepError::NonFinite {
+                    step: 1,
+                    what: "positions",
+                },
+            ))
         };
         for k in 1..=2 {
             let out = core.finish(&mut b, fail(), k, Time::default(), &s, &policy, 0.0);

@@ -56,26 +56,27 @@ pub(super) fn node_options(
     let mirror = Arc::new(Mutex::new(values.clone()));
     let armed_v = Arc::clone(&armed);
     // ros2-client's validator signature: the reason travels to the caller as text.
-    let validator = move |name: &str, v: &ParameterValue| -> ros2_client::parameters::SetParametersResult {
-        let name_shown = settings::truncate_for_log(name);
-        if read_only && armed_v.load(Ordering::SeqCst) {
-            return Err(format!(
+    let validator =
+        move |name: &str, v: &ParameterValue| -> ros2_client::parameters::SetParametersResult {
+            let name_shown = settings::truncate_for_log(name);
+            if read_only && armed_v.load(Ordering::SeqCst) {
+                return Err(format!(
                 "'{name_shown}': parameters are read-only (parameters_read_only:=true at start-up)"
             ));
-        }
-        let pv =
-            from_ros(v).ok_or_else(|| format!("'{name_shown}': unsupported parameter type"))?;
-        let mut current = mirror.lock().unwrap_or_else(|e| e.into_inner());
-        let checked = if armed_v.load(Ordering::SeqCst) {
-            settings::check_runtime(name, &pv, &current)
-        } else {
-            // the start-up values, validated by ros2-client while the node is built
-            settings::check(name, &pv)
-        }
-        .map_err(|e| e.to_string())?;
-        current.insert(name.to_string(), checked);
-        Ok(())
-    };
+            }
+            let pv =
+                from_ros(v).ok_or_else(|| format!("'{name_shown}': unsupported parameter type"))?;
+            let mut current = mirror.lock().unwrap_or_else(|e| e.into_inner());
+            let checked = if armed_v.load(Ordering::SeqCst) {
+                settings::check_runtime(name, &pv, &current)
+            } else {
+                // the start-up values, validated by ros2-client while the node is built
+                settings::check(name, &pv)
+            }
+            .map_err(|e| e.to_string())?;
+            current.insert(name.to_string(), checked);
+            Ok(())
+        };
     let mut opts = ros2_client::NodeOptions::new()
         .enable_rosout(true)
         .allow_undeclared_parameters(true)
