@@ -1,7 +1,7 @@
 //! The node's view of a simulated muscle, behind one small trait.
 //!
 //! [`MuscleBackend`] is what the node loop calls. Its implementations live in their own
-//! files: [`super::real`] (the adapter to [`crate::mechanics::Muscle`]) and
+//! files: the private `real` (the adapter to [`crate::mechanics::Muscle`]) and
 //! [`super::synthetic`] (a stand-in for tests of the node plumbing); [`super::factory`]
 //! picks one and loads its files.
 

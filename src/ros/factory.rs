@@ -1,5 +1,5 @@
 //! Builds the node's muscle from its files: the single switch between the real mechanics
-//! ([`super::real`]) and the synthetic stand-in ([`super::synthetic`]).
+//! (the private `real` adapter) and the synthetic stand-in ([`super::synthetic`]).
 
 use super::backend::MuscleBackend;
 use super::synthetic::SyntheticMuscle;

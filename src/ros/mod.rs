@@ -10,7 +10,7 @@
 //! The muscle sits behind [`MuscleBackend`] ([`backend`]); [`factory`] loads its files and
 //! builds either the real mechanics (through the private adapter `real`, the node's only
 //! caller of the mechanics API) or the [`SyntheticMuscle`] ([`synthetic`]);
-//! [`model_info`] builds the `model_info` message. The running node is [`node`], one module
+//! [`model_info`](mod@model_info) builds the `model_info` message. The running node is [`node`], one module
 //! per job (discovery, parameters, endpoints, pacing, inputs, fault policy, publishing,
 //! diagnostics).
 pub mod args;

@@ -1,10 +1,10 @@
 //! The running node: start-up, the 1 kHz real-time loop and shutdown. Each job has its own
 //! module:
 //! * [`discovery`]: the ROS environment, the DDS participant, namesakes on the graph;
-//! * [`parameters`]: declared parameters, the validator and the run-time read-back;
+//! * `parameters`: declared parameters, the validator and the run-time read-back;
 //! * [`endpoints`]: resolved names, DDS writers, readers, the reset server, shared memory;
 //! * [`pacing`] (pure): steps due, catch-up limit, stamps, publication dividers;
-//! * [`inputs`]: draining the readers each pass;
+//! * `inputs`: draining the readers each pass;
 //! * [`muscle`]: one muscle's per-step path without DDS;
 //! * [`faults`] (pure): the fault policy;
 //! * [`publish`]: the reused output messages and their writes;
