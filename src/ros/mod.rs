@@ -25,6 +25,7 @@ pub mod muscles;
 pub mod node;
 pub mod qos;
 mod real;
+pub mod realtime;
 pub mod settings;
 pub mod synthetic;
 

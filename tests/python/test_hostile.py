@@ -50,9 +50,17 @@ def diag(col, name_part=NODE):
 
 
 def rate(col, seconds: float) -> float:
+    """The node's step rate over the next `seconds` (Hz), from the `step` counter of the
+    MuscleState messages received: a subscriber starved of CPU drops best-effort messages,
+    and counting them would measure the subscriber instead of the node."""
     t = time.monotonic()
     time.sleep(seconds)
-    return len(col.since(t)) / seconds
+    with col.lock:
+        got = [(tt, m) for tt, m in col.items if tt >= t]
+    if len(got) < 2:
+        return len(got) / seconds
+    (t_a, a), (t_b, b) = got[0], got[-1]
+    return (b.step - a.step) / (t_b - t_a) if t_b > t_a else len(got) / seconds
 
 
 class Params:
@@ -99,10 +107,17 @@ class Params:
         self.n.destroy_client(self.set_c)
 
 
+# Every node here runs its threads under SCHED_FIFO (`realtime_priority`, as a 1 kHz control
+# loop is deployed): the rates and lags then measure the node's handling of the hostile input,
+# not whatever else shares the two cores (builds made 50-100 ms quiet lags without it).
+RT_PRIORITY = 20
+
+
 def start(node_proc, extra=(), args=(), name=NODE, ns=NS, shm=False):
     return node_proc(
         args=["--config", str(ROOT / "config" / "soleus_ankle.yaml"), *args],
-        ros_args=["-r", f"__ns:={ns}", "-r", f"__node:={name}", "-p", "diagnostics_rate:=5.0", *extra],
+        ros_args=["-r", f"__ns:={ns}", "-r", f"__node:={name}", "-p", "diagnostics_rate:=5.0",
+                  "-p", f"realtime_priority:={RT_PRIORITY}", *extra],
         shm=shm,
         name=name,
     )
@@ -233,11 +248,12 @@ OUT_OF_RANGE = [
     ("state_rate", 1e12), ("diagnostics_rate", 1e12), ("warn_interval", 0.0), ("demo_period", 1e-300),
     ("input_timeout", 1e308), ("kinematics_timeout", 1e300), ("kinematics_max_extrapolation", 1e300),
     ("marker_samples", 100000), ("marker_max_fibres", 10**9), ("max_catchup_steps", 10**9),
-    ("frame_id", "f" * 1_000_000), ("frame_id", ""),
+    ("frame_id", "f" * 4096), ("frame_id", ""),
 ]
-# The node's DDS sample cap (src/ros/node.rs NODE_MAX_SAMPLE_BYTES): a larger request is
-# dropped by the patched RustDDS before it is reassembled, so it gets no reply at all.
-NODE_MAX_SAMPLE_BYTES = 1 << 20
+# The node's DDS sample cap for service requests (src/ros/node.rs
+# NODE_MAX_OTHER_SAMPLE_BYTES): a larger request is dropped by the patched RustDDS before it
+# is reassembled, so it gets no reply at all.
+NODE_MAX_OTHER_SAMPLE_BYTES = 64 << 10
 
 
 def test_out_of_range_parameters_refused(hostile):
@@ -255,28 +271,30 @@ def test_out_of_range_parameters_refused(hostile):
                 reason_len=len(res.reason), log_bytes=grown, rate_hz=r, rss_kb=rss_kb(p.pid))
         if res.successful or len(res.reason) > 400 or grown > 20_000 or r < 500:
             bad.append((name, str(value)[:20], res.successful, len(res.reason), grown, r))
-    # 10 MB values (the issue's row: 50 Hz, RSS 4.5 GB, the whole value logged): seven
-    # requests, each over the node's sample cap, dropped before reassembly: no reply, no
-    # memory, and the node answers the next request.
+    # 1 MB and 10 MB values (the issue's rows: 300 Hz / 50 Hz, RSS 0.5 / 4.5 GB, the whole
+    # value logged): three 1 MB and seven 10 MB requests, each over the node's cap for
+    # service requests, dropped before reassembly: no reply, no memory, and the node answers
+    # the next request.
     rss_one = rss_kb(p.pid)
     t0 = time.monotonic()
-    replies = [params.set("frame_id", c * 10_000_000, no_reply_within=2.0) for c in "ghijklm"]
-    assert 10_000_000 > NODE_MAX_SAMPLE_BYTES
+    replies = [params.set("frame_id", c * n, no_reply_within=2.0)
+               for c, n in [("a", 10**6), ("b", 10**6), ("c", 10**6)] + [(c, 10**7) for c in "ghijklm"]]
+    assert 10**6 > NODE_MAX_OTHER_SAMPLE_BYTES
     log1 = p.log()
     time.sleep(1.0)
     rss_flood = rss_kb(p.pid)
     after = params.set("frame_id", "x" * 300)
-    figures(row="range_10MB", replies=[r is not None for r in replies], rss0_kb=rss0, rss_before_kb=rss_one,
+    figures(row="range_1MB_10MB", replies=[r is not None for r in replies], rss0_kb=rss0, rss_before_kb=rss_one,
             rss_after_kb=rss_flood, seconds=time.monotonic() - t0,
             dropped_lines=log1.count("dropping a fragmented sample"), next_reply=after.reason[:60])
-    assert all(r is None for r in replies), "a 10 MB request was reassembled and answered"
+    assert all(r is None for r in replies), "a 1 MB or 10 MB request was reassembled and answered"
     assert "dropping a fragmented sample" in log1
     assert not after.successful and "frame_id" in after.reason
     assert not bad, f"accepted, or long replies/logs, or slowed: {bad}"
-    # the 1 MB value is under the cap: reassembled, refused with a reason, and its last
-    # sample stays in RustDDS's caches (+6 MB seen; before: 0.5 GB); the 10 MB flood adds nothing
-    assert rss_one <= rss0 * 1.10 + 8_000, f"RSS {rss0} -> {rss_one} kB after a 1 MB value"
-    assert rss_flood <= rss_one * 1.10, f"RSS {rss_one} -> {rss_flood} kB after seven 10 MB values"
+    # memory within 10 % of where it was before the out-of-range values and after the flood
+    # (before: +6 MB left by one reassembled 1 MB value)
+    assert rss_one <= rss0 * 1.10, f"RSS {rss0} -> {rss_one} kB after the out-of-range values"
+    assert rss_flood <= rss0 * 1.10, f"RSS {rss0} -> {rss_flood} kB after ten 1-10 MB values"
 
 
 def test_largest_allowed_frame_id_and_markers_keep_the_rate(hostile):
@@ -344,6 +362,15 @@ def test_large_plausible_jumps_and_longest_extrapolation(hostile):
     assert int(d["consecutive_faults"]) == 0
 
 
+def steal_ms() -> float:
+    """CPU time the hypervisor took from this VM's vCPUs, summed over them (/proc/stat
+    `steal`): it stalls every thread of the guest, real-time or not, and is nobody's in it."""
+    with open("/proc/stat") as f:
+        fields = f.readline().split()
+    assert fields[0] == "cpu", fields
+    return int(fields[8]) * 1000.0 / os.sysconf("SC_CLK_TCK")
+
+
 def lag_periods(log: str) -> list[float]:
     """The node's per-second `lag(max)=… ms` figures (its status lines), oldest first."""
     return [float(x.split("lag(max)=")[1].split("ms")[0]) for x in log.splitlines() if "lag(max)=" in x]
@@ -367,6 +394,7 @@ def test_activation_array_flood_is_bounded(hostile, rclpy_node):
     from std_msgs.msg import Float64MultiArray
 
     p, state, dg, pubs, params = hostile
+    assert diag(dg)[0]["realtime"] == f"SCHED_FIFO {RT_PRIORITY}", diag(dg)[0]["realtime"]
     time.sleep(1.0)
     # a quiet window as long as the flood, for the machine's own lag (other processes on
     # the cores); the flood may add at most 5 ms to it
@@ -387,6 +415,7 @@ def test_activation_array_flood_is_bounded(hostile, rclpy_node):
     big.data = [0.5] * 10**7
     assert 8 * len(big.data) > MAX_SAMPLE_BYTES
     t0 = time.monotonic()
+    steal0 = steal_ms()
     peak = rss0
     for _ in range(12):
         pubs["arr"].publish(big)
@@ -397,6 +426,7 @@ def test_activation_array_flood_is_bounded(hostile, rclpy_node):
     time.sleep(max(0.0, 5.0 - flood_s))
     peak = max(peak, rss_kb(p.pid))
     flood_window = time.monotonic() - t0
+    stolen = steal_ms() - steal0
     d_end = diag(dg)[0]
     t1 = time.monotonic()
     while rss_kb(p.pid) > rss0 * 1.10 and time.monotonic() - t1 < 15:
@@ -420,23 +450,21 @@ def test_activation_array_flood_is_bounded(hostile, rclpy_node):
     figures(row="flood", rss0_kb=rss0, peak_kb=peak, rss_after_kb=rss1, settle_s=settle, rate_after_hz=r,
             max_lag_ms=flood_max, lag_periods_ms=during[:20], quiet_max_lag_ms=quiet_max,
             quiet_lag_periods_ms=quiet, skipped=skipped, skipped_quiet=skipped_quiet, quiet_rate_hz=quiet_rate, flood_window_s=flood_window,
+            steal_ms=stolen,
             undecodable=int(d["rejected_undecodable"]) - int(d0["rejected_undecodable"]), flood_s=flood_s,
             alive=p.alive(), step_errors=d["step_errors"], error_lines=error_lines(new_log),
             dropped_lines=dropped_lines, log_bytes=len(new_log))
     assert p.alive() and int(d["step_errors"]) == int(d0["step_errors"])
     assert during and diag_lags and quiet, "no lag figures"
-    # ≤ 5 ms when the machine itself lets the node keep time (quiet window ≤ 2.5 ms, as on an
-    # idle CI machine). On a loaded machine (other builds on the two cores: quiet lags of
-    # 50-100 ms were seen) the lag is the machine's, and the flood's datagrams and its sender
-    # compete for the same cores: there the flood may at most double it (before the patch:
-    # 147-268 ms next to a quiet 0.5 ms, 2 000-3 400 steps skipped, from the node's own work).
-    if quiet_max <= 2.5:
-        assert flood_max <= 5.0, f"a step stalled by more than 5 ms: {during} / {diag_lags}, quiet {quiet}"
-        assert skipped <= 5, f"{skipped} steps skipped during the flood"
-    else:
-        assert flood_max <= 5.0 + 2 * quiet_max, f"the flood stalled steps: {during} / {diag_lags}, quiet {quiet}"
-        assert skipped / flood_window <= 1 + 2 * skipped_quiet / quiet_s, \
-            f"{skipped} steps skipped in {flood_window:.1f} s ({skipped_quiet} in the {quiet_s} s quiet window)"
+    # no step later than 5 ms (before the patch: 147-268 ms next to a quiet 0.5 ms, 2 000-3 400
+    # steps skipped, from the node's own work). Time the hypervisor took from the VM during
+    # the flood is added: a host that throttles a busy VM stops it for 100 ms at a time
+    # (seen on the development VM while builds ran), which no guest thread can prevent.
+    assert flood_max <= 5.0 + stolen, \
+        f"a step stalled by more than 5 ms: {during} / {diag_lags}, quiet {quiet}, {stolen} ms stolen by the host"
+    # dt is 1 ms: each stolen ms can cost one step
+    assert skipped <= stolen / 1.0, \
+        f"{skipped} steps skipped during the flood ({skipped_quiet} in the {quiet_s} s quiet window), {stolen} ms stolen by the host"
     assert rss1 <= rss0 * 1.10, f"RSS {rss1} kB after the flood, baseline {rss0} kB"
     # while it lasts: nothing is reassembled (the node's cap is 1 MiB), so what the peak adds
     # is RustDDS's receive buffers and the allocator's: bounded here by 64 MiB (before: 1 GB)

@@ -182,6 +182,7 @@ impl Loop {
                 "name_collision",
                 self.name_collision.clone().unwrap_or_default(),
             ),
+            KeyValue::new("realtime", self.scheduling.describe()),
         ];
         for (name, t) in core.joint_names().iter().zip(&core.torques) {
             values.push(KeyValue::new(

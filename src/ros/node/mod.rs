@@ -299,6 +299,11 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
     }
 
     // --- the muscles (before any DDS entity: a bad model stops here) ---
+    // Before any thread exists, so that the DDS, spinner and stepper threads inherit the
+    // policy: the loop waits on their locks, and a normally scheduled lock holder preempted
+    // by a build would stall it (priority inversion; 100 ms stalls were seen).
+    let helper_scheduling =
+        super::realtime::apply(super::realtime::helper_priority(settings.realtime_priority));
     let (entries, threads) = muscle_entries(&opts, &settings)?;
     let mut slots = load_muscles(&entries)?;
     let dt = slots[0].backend.dt();
@@ -348,6 +353,18 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
             scratch: Vec::new(),
         });
     }
+    discovery::cap_samples(
+        channels
+            .iter()
+            .flat_map(|c| {
+                [
+                    &c.ep.activation,
+                    &c.ep.activation_array,
+                    &c.ep.muscle_tendon_length,
+                ]
+            })
+            .chain([&shared.joint_states]),
+    );
     let any_joints = channels.iter().any(|c| !c.core.kin.coupling().is_empty());
     let mut inputs = NodeInputs::new(
         &mut node,
@@ -440,6 +457,11 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         );
     }
 
+    let scheduling = match helper_scheduling {
+        // the loop itself: one priority above its helpers
+        super::realtime::Scheduling::Fifo(_) => super::realtime::apply(settings.realtime_priority),
+        other => other,
+    };
     let mut lp = Loop {
         policy: FaultPolicy::new(settings.max_consecutive_faults, dt),
         pacer: Pacer::new(dt, Time::now().as_nanos(), settings.use_sim_time),
@@ -456,7 +478,18 @@ pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
         last_status_steps: 0,
         fatal: None,
         name_collision: None,
+        scheduling,
     };
+    match &lp.scheduling {
+        super::realtime::Scheduling::Refused { .. } => {
+            log::warn!("step loop scheduling: {}", lp.scheduling.describe())
+        }
+        other => log::info!(
+            "step loop scheduling: {} (helper threads {})",
+            other.describe(),
+            super::realtime::helper_priority(lp.settings.realtime_priority)
+        ),
+    }
     for (c, s) in channels.iter().zip(&slots) {
         lp.publish_info(c, s);
     }
@@ -624,6 +657,8 @@ struct Loop {
     fatal: Option<String>,
     /// Another node with this name, once seen.
     name_collision: Option<String>,
+    /// How the step loop is scheduled (`realtime_priority`).
+    scheduling: super::realtime::Scheduling,
 }
 
 impl Loop {
