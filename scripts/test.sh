@@ -23,6 +23,21 @@ if [ -z "${SKIP_PYTHON:-}" ]; then
   scripts/setup-venv.sh
 fi
 
+# The core alone (spline, architecture, mechanics, model; no adapter feature): it must build
+# and pass its unit tests with no ROS/DDS, iceoryx2, MCAP, plotting, async or CLI dependency
+# (src/lib.rs, "The flow"). `cargo test --lib` builds the core's library code itself; the
+# dependency check reads the resolved graph. Cost on a fresh clone: the core's dependencies
+# (nalgebra, faer, serde, ...) are compiled once more, with the core's smaller feature set
+# (about 4 CPU-minutes, 2 minutes on 2 cores; the default build's artefacts cannot be reused
+# because Cargo unifies dependency features per build).
+log "core alone: no adapter dependency, builds, unit tests pass (--no-default-features)"
+if cargo tree --release --no-default-features --edges normal --prefix none \
+    | grep -E '^(ros2-client|rustdds|iceoryx2|mcap|plotters|smol|signal-hook|async-channel|clap|serde_json|cdr-encoding) '; then
+  echo "the core depends on an adapter crate (listed above)" >&2
+  exit 1
+fi
+cargo test --release --no-default-features --lib
+
 log "build once (release, all targets and tests)"
 cargo build --release --all-targets
 cargo test --release --no-run

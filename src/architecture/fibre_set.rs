@@ -4,7 +4,6 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::Path;
 
 use nalgebra::Vector3;
 
@@ -281,17 +280,6 @@ pub struct FibreSet {
 type Grouped = BTreeMap<i64, BTreeMap<i64, BTreeMap<i64, (Vector3<f64>, u64)>>>;
 
 impl FibreSet {
-    /// Reads a fibre CSV file; one [`FibreSet`] per region, in order of first appearance.
-    pub fn read_csv(path: impl AsRef<Path>, unit: LengthUnit) -> Result<Vec<Self>, FibreSetError> {
-        let path = path.as_ref();
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| FibreSetError::Io {
-            file: file.clone(),
-            source,
-        })?;
-        Self::parse_csv(&text, &file, unit)
-    }
-
     /// Parses fibre CSV text (`file` only names the source in errors).
     pub fn parse_csv(text: &str, file: &str, unit: LengthUnit) -> Result<Vec<Self>, FibreSetError> {
         let f = || file.to_string();

@@ -14,6 +14,8 @@
 //! - [`synthetic`]: an analytic pennate muscle with known answers (tests);
 //!   [`soleus`]: the synthesised human soleus behind the bundled model.
 
+// the core does no file or network I/O (clippy.toml)
+#![deny(clippy::disallowed_methods, clippy::disallowed_types)]
 mod cubic;
 mod cvsf;
 mod fibre_set;

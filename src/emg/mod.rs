@@ -377,7 +377,7 @@ impl EmgRecording {
             column: column.to_string(),
             message,
         };
-        crate::ros::files::check_regular_file(path, crate::ros::files::MAX_INPUT_BYTES).map_err(
+        crate::io::files::check_regular_file(path, crate::io::files::MAX_INPUT_BYTES).map_err(
             |e| EmgError::Io {
                 path: path.to_path_buf(),
                 source: e,

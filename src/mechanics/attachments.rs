@@ -16,7 +16,8 @@
 use super::config::{ConfigError, InsertionMode, MechanicsConfig};
 use super::lattice::Lattice;
 use super::muscle::MechanicsError;
-use crate::model::{Face, MuscleModel};
+use crate::model::MuscleModel;
+use crate::spline::Face;
 use nalgebra::Vector3;
 
 type V3 = Vector3<f64>;

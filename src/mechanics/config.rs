@@ -5,7 +5,7 @@
 
 use super::activation::ActivationDynamics;
 use super::joints::JointConfig;
-use crate::model::Face;
+use crate::spline::Face;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 

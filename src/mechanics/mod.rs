@@ -15,6 +15,8 @@
 //! * [`checks`]: the checks after each step and the rollback;
 //! * [`activation`], [`hill`], [`joints`], [`config`], [`state`], [`ensemble`], [`banded`].
 
+// the core does no file or network I/O (clippy.toml)
+#![deny(clippy::disallowed_methods, clippy::disallowed_types)]
 pub mod activation;
 pub mod attachments;
 pub mod banded;

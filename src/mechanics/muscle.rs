@@ -231,12 +231,6 @@ impl Muscle {
         Ok(m)
     }
 
-    /// The bundled soleus with the default configuration.
-    pub fn bundled_soleus() -> Self {
-        Self::new(&MuscleModel::bundled_soleus(), &MechanicsConfig::default())
-            .expect("bundled soleus builds")
-    }
-
     /// Back to rest: rest positions, zero velocity, minimum activation, zero excitation, time 0.
     pub fn reset(&mut self) {
         self.x.copy_from_slice(&self.lattice.rest_x);

@@ -6,13 +6,14 @@
 //! * [`input`]: activation-command validation, stale-input decay and counters.
 pub mod args;
 pub mod backend;
-pub mod files;
 pub mod input;
 pub mod kinematics;
 pub mod markers;
 pub mod muscles;
 pub mod node;
 pub mod qos;
+/// Reading input files with limits (moved to [`crate::io::files`]; the path stays).
+pub use crate::io::files;
 mod real;
 pub mod settings;
 

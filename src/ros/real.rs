@@ -52,7 +52,7 @@ fn backend_info(model: &MuscleModel, muscle: &Muscle, source: String) -> Backend
     let k = model.solid.knots();
     BackendInfo {
         name: model.name.clone(),
-        format_version: crate::model::FORMAT_VERSION.to_string(),
+        format_version: crate::io::model::FORMAT_VERSION.to_string(),
         source,
         knots: [
             k[0].knots().to_vec(),

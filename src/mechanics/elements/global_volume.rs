@@ -11,8 +11,8 @@ use super::{ForceElement, StepMatrix};
 use crate::mechanics::config::MechanicsConfig;
 use crate::mechanics::lattice::Lattice;
 use crate::mechanics::muscle::MechanicsError;
-use crate::model::{Face, MuscleModel};
-use crate::spline::{BSplineSolid, VolumeIntegrator};
+use crate::model::MuscleModel;
+use crate::spline::{BSplineSolid, Face, VolumeIntegrator};
 use nalgebra::Vector3;
 
 type V3 = Vector3<f64>;

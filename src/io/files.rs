@@ -19,7 +19,7 @@ pub const MAX_INPUT_BYTES: u64 = 64_000_000;
 ///
 /// # Examples
 /// ```
-/// use myolattice::ros::files::check_regular_file;
+/// use myolattice::io::files::check_regular_file;
 /// assert!(check_regular_file(std::path::Path::new("/dev/zero"), 1 << 20).is_err());
 /// assert!(check_regular_file(std::path::Path::new("Cargo.toml"), 1 << 20).is_ok());
 /// assert!(check_regular_file(std::path::Path::new("Cargo.toml"), 10).is_err());
