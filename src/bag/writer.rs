@@ -1052,71 +1052,63 @@ fn put_map(b: &mut Vec<u8>, entries: impl FnOnce(&mut Vec<u8>)) {
     b[at..at + 4].copy_from_slice(&len.to_le_bytes());
 }
 
-fn bad(what: &str) -> io::Error {
-    io::Error::new(io::ErrorKind::InvalidData, what.to_string())
-}
-
-fn read_u64(r: &mut impl Read) -> io::Result<u64> {
-    let mut b = [0u8; 8];
-    r.read_exact(&mut b)?;
-    Ok(u64::from_le_bytes(b))
-}
-
-/// The chunks (and their message indexes) of the first `end` bytes of an
-/// MCAP file, read record by record (headers only).
+/// The chunks (and their message indexes) of the first `end` bytes of an MCAP file, read
+/// with the `mcap` crate's linear reader (chunks whole, not decompressed).
+///
+/// What the reader cannot do here is done around it: after a failed write the file ends
+/// at its last complete chunk, with no data end, summary or footer, so the scan feeds it
+/// the first `end` bytes only and does not expect the end magic; a record that runs past
+/// them is an error (the bag is then closed without a chunk index). The reader yields
+/// record bodies, not where they stand, so the offsets are counted here (1 opcode byte,
+/// 8 length bytes, the body).
 fn scan_chunks<R: Read + Seek>(r: &mut R, end: u64) -> io::Result<Vec<ChunkFound>> {
+    use mcap::records::Record;
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    r.seek(SeekFrom::Start(0))?;
+    let mut input = r.take(end);
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_emit_chunks(true)
+            .with_skip_end_magic(true)
+            // no record is longer than the data kept: a corrupt length cannot allocate more
+            .with_record_length_limit(usize::try_from(end).unwrap_or(usize::MAX)),
+    );
     let mut out: Vec<ChunkFound> = Vec::new();
     let mut pos = mcap::MAGIC.len() as u64;
-    while pos < end {
-        r.seek(SeekFrom::Start(pos))?;
-        let mut op = [0u8; 1];
-        r.read_exact(&mut op)?;
-        let len = read_u64(r)?;
-        let next = pos
-            .checked_add(9)
-            .and_then(|p| p.checked_add(len))
-            .filter(|&n| n <= end)
-            .ok_or_else(|| bad("a record runs past the data kept"))?;
-        match op[0] {
-            0x06 => {
-                let start_time = read_u64(r)?;
-                let end_time = read_u64(r)?;
-                let uncompressed_size = read_u64(r)?;
-                let mut crc_len = [0u8; 8];
-                r.read_exact(&mut crc_len)?;
-                let n = u32::from_le_bytes([crc_len[4], crc_len[5], crc_len[6], crc_len[7]]);
-                if n > 64 {
-                    return Err(bad("chunk compression name too long"));
-                }
-                let mut name = vec![0u8; n as usize];
-                r.read_exact(&mut name)?;
-                let compressed_size = read_u64(r)?;
-                out.push(ChunkFound {
-                    start_time,
-                    end_time,
-                    offset: pos,
-                    length: next - pos,
-                    index_offsets: BTreeMap::new(),
-                    index_length: 0,
-                    compression: String::from_utf8(name)
-                        .map_err(|_| bad("chunk compression name"))?,
-                    compressed_size,
-                    uncompressed_size,
-                });
+    while let Some(event) = reader.next_event() {
+        match event.map_err(io_of)? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = input.read(reader.insert(need))?;
+                reader.notify_read(n);
             }
-            0x07 => {
-                let mut ch = [0u8; 2];
-                r.read_exact(&mut ch)?;
-                if let Some(c) = out.last_mut() {
-                    if c.offset + c.length + c.index_length == pos {
-                        c.index_offsets.insert(u16::from_le_bytes(ch), pos);
-                        c.index_length += next - pos;
+            LinearReadEvent::Record { opcode, data } => {
+                let next = pos + 9 + data.len() as u64;
+                match mcap::parse_record(opcode, data).map_err(io_of)? {
+                    Record::Chunk { header, .. } => out.push(ChunkFound {
+                        start_time: header.message_start_time,
+                        end_time: header.message_end_time,
+                        offset: pos,
+                        length: next - pos,
+                        index_offsets: BTreeMap::new(),
+                        index_length: 0,
+                        compression: header.compression,
+                        compressed_size: header.compressed_size,
+                        uncompressed_size: header.uncompressed_size,
+                    }),
+                    Record::MessageIndex(index) => {
+                        // the indexes that follow a chunk directly belong to it
+                        if let Some(c) = out.last_mut() {
+                            if c.offset + c.length + c.index_length == pos {
+                                c.index_offsets.insert(index.channel_id, pos);
+                                c.index_length += next - pos;
+                            }
+                        }
                     }
+                    _ => {}
                 }
+                pos = next;
             }
-            _ => {}
         }
-        pos = next;
     }
     Ok(out)
 }

@@ -4,7 +4,11 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// State of one contractile fibre after a step. SI units, angles in radians.
+///
+/// `repr(C)`: seven `f64` in this order, 56 bytes, so the shared-memory frame
+/// (`myolattice::shm`) stores it as it is.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[repr(C)]
 pub struct FibreState {
     /// Current fibre length along its streamline (m).
     pub length: f64,

@@ -8,7 +8,7 @@
 //! | words                                  | content                                             |
 //! |----------------------------------------|-----------------------------------------------------|
 //! | `[points_offset, +3·n_points)`          | control points, `x, y, z` each, index `i + n_u·(j + n_v·k)` (m) |
-//! | `[fibres_offset, +7·n_fibres)`          | per fibre: length, velocity, pennation, excitation, activation, active force, passive force |
+//! | `[fibres_offset, +7·n_fibres)`          | per fibre a [`FibreState`] (`repr(C)`): length, velocity, pennation, excitation, activation, active force, passive force |
 //!
 //! Both iceoryx2 type names carry the layout version
 //! ([`HEADER_TYPE_NAME`], [`WORD_TYPE_NAME`]): a consumer built for another
@@ -121,47 +121,22 @@ pub struct ShmPoint {
     pub z: f64,
 }
 
-/// One fibre's state as stored in the payload (same fields and order as [`FibreState`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[repr(C)]
-pub struct ShmFibre {
-    /// Fibre length (m).
-    pub length: f64,
-    /// Lengthening velocity (m/s).
-    pub velocity: f64,
-    /// Pennation angle (rad).
-    pub pennation: f64,
-    /// Excitation in [0, 1].
-    pub excitation: f64,
-    /// Activation in [0, 1].
-    pub activation: f64,
-    /// Active force (N).
-    pub active_force: f64,
-    /// Passive force (N).
-    pub passive_force: f64,
-}
-
 const _: () = {
     assert!(core::mem::size_of::<ShmFrameHeader>() == 264);
     assert!(core::mem::align_of::<ShmFrameHeader>() == 8);
     assert!(core::mem::size_of::<ShmWord>() == 8);
     assert!(core::mem::size_of::<ShmPoint>() == POINT_STRIDE * 8);
-    assert!(core::mem::size_of::<ShmFibre>() == FIBRE_STRIDE * 8);
+    // A fibre record is a `FibreState` as it is: seven f64 in the documented order.
+    assert!(core::mem::size_of::<FibreState>() == FIBRE_STRIDE * 8);
+    assert!(core::mem::align_of::<FibreState>() == 8);
+    assert!(core::mem::offset_of!(FibreState, length) == 0);
+    assert!(core::mem::offset_of!(FibreState, velocity) == 8);
+    assert!(core::mem::offset_of!(FibreState, pennation) == 16);
+    assert!(core::mem::offset_of!(FibreState, excitation) == 24);
+    assert!(core::mem::offset_of!(FibreState, activation) == 32);
+    assert!(core::mem::offset_of!(FibreState, active_force) == 40);
+    assert!(core::mem::offset_of!(FibreState, passive_force) == 48);
 };
-
-impl From<&ShmFibre> for FibreState {
-    fn from(f: &ShmFibre) -> Self {
-        FibreState {
-            length: f.length,
-            velocity: f.velocity,
-            pennation: f.pennation,
-            excitation: f.excitation,
-            activation: f.activation,
-            active_force: f.active_force,
-            passive_force: f.passive_force,
-        }
-    }
-}
 
 impl From<&ShmPoint> for Vector3<f64> {
     fn from(p: &ShmPoint) -> Self {
@@ -431,12 +406,30 @@ pub(crate) fn as_points(words: &[ShmWord]) -> &[ShmPoint] {
 }
 
 /// Views payload words as fibre states. `words.len()` must be a multiple of 7.
-pub(crate) fn as_fibres(words: &[ShmWord]) -> &[ShmFibre] {
+pub(crate) fn as_fibres(words: &[ShmWord]) -> &[FibreState] {
     debug_assert_eq!(words.len() % FIBRE_STRIDE, 0);
-    // SAFETY: as in `as_points`; ShmFibre is exactly 7 words.
+    // SAFETY: as in `as_points`; FibreState is repr(C), exactly 7 f64 words (asserted above).
     unsafe {
         core::slice::from_raw_parts(
-            words.as_ptr().cast::<ShmFibre>(),
+            words.as_ptr().cast::<FibreState>(),
+            words.len() / FIBRE_STRIDE,
+        )
+    }
+}
+
+/// Views uninitialised payload words as fibre-state slots to write. `words.len()` must be
+/// a multiple of 7.
+pub(crate) fn as_fibres_uninit_mut(
+    words: &mut [core::mem::MaybeUninit<ShmWord>],
+) -> &mut [core::mem::MaybeUninit<FibreState>] {
+    debug_assert_eq!(words.len() % FIBRE_STRIDE, 0);
+    // SAFETY: FibreState is repr(C), exactly 7 f64 words with the alignment of ShmWord
+    // (asserted above), and MaybeUninit<T> has the layout of T; the borrow is unique.
+    unsafe {
+        core::slice::from_raw_parts_mut(
+            words
+                .as_mut_ptr()
+                .cast::<core::mem::MaybeUninit<FibreState>>(),
             words.len() / FIBRE_STRIDE,
         )
     }

@@ -75,9 +75,9 @@ mod subscriber;
 use std::path::PathBuf;
 
 pub use frame::{
-    check_header, fnv1a64, header_field_offsets, model_hash, model_hash_of, ShmFibre,
-    ShmFrameHeader, ShmLayout, ShmPoint, ShmWord, FIBRE_STRIDE, HEADER_TYPE_NAME, LAYOUT_VERSION,
-    MAGIC, MAX_JOINT_TORQUES, POINT_STRIDE, WORD_TYPE_NAME,
+    check_header, fnv1a64, header_field_offsets, model_hash, model_hash_of, ShmFrameHeader,
+    ShmLayout, ShmPoint, ShmWord, FIBRE_STRIDE, HEADER_TYPE_NAME, LAYOUT_VERSION, MAGIC,
+    MAX_JOINT_TORQUES, POINT_STRIDE, WORD_TYPE_NAME,
 };
 pub use joint_input::{
     ShmJointPublisher, ShmJointState, ShmJointSubscriber, JOINT_MAGIC, JOINT_MAX_PUBLISHERS,

@@ -13,7 +13,9 @@ use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeCreateError, PublishSubscribeOpenError,
 };
 
-use super::frame::{ShmFrameHeader, ShmLayout, ShmWord, MAX_JOINT_TORQUES};
+use super::frame::{
+    as_fibres_uninit_mut, ShmFrameHeader, ShmLayout, ShmWord, FIBRE_STRIDE, MAX_JOINT_TORQUES,
+};
 use super::{ShmConfig, ShmError};
 use crate::mechanics::MuscleState;
 
@@ -310,17 +312,15 @@ impl ShmPublisher {
                 w[1].write(ShmWord(p.y));
                 w[2].write(ShmWord(p.z));
             }
-            for (w, f) in rest.chunks_exact_mut(7).zip(state.fibres.iter()) {
-                w[0].write(ShmWord(f.length));
-                w[1].write(ShmWord(f.velocity));
-                w[2].write(ShmWord(f.pennation));
-                w[3].write(ShmWord(f.excitation));
-                w[4].write(ShmWord(f.activation));
-                w[5].write(ShmWord(f.active_force));
-                w[6].write(ShmWord(f.passive_force));
+            let n = state.fibres.len() * FIBRE_STRIDE;
+            for (slot, f) in as_fibres_uninit_mut(&mut rest[..n])
+                .iter_mut()
+                .zip(&state.fibres)
+            {
+                slot.write(*f);
             }
             // Degenerate empty layout: the one word loaned is padding.
-            for w in rest.iter_mut().skip(state.fibres.len() * 7) {
+            for w in rest.iter_mut().skip(n) {
                 w.write(ShmWord(0.0));
             }
         }

@@ -9,7 +9,7 @@ use iceoryx2::sample::Sample;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use nalgebra::Vector3;
 
-use super::frame::{as_fibres, as_points, check_header, ShmFibre, ShmFrameHeader, ShmLayout};
+use super::frame::{as_fibres, as_points, check_header, ShmFrameHeader, ShmLayout};
 use super::frame::{ShmPoint, ShmWord};
 use super::{ShmConfig, ShmError};
 use crate::mechanics::{FibreState, MuscleState};
@@ -64,8 +64,8 @@ impl ShmFrame {
         as_points(&self.sample.payload()[start..start + 3 * h.n_points as usize])
     }
 
-    /// Per-fibre states.
-    pub fn fibres(&self) -> &[ShmFibre] {
+    /// Per-fibre states, read in place (the payload stores [`FibreState`] as it is).
+    pub fn fibres(&self) -> &[FibreState] {
         let h = self.header();
         let start = h.fibres_offset as usize;
         as_fibres(&self.sample.payload()[start..start + 7 * h.n_fibres as usize])
@@ -90,9 +90,7 @@ impl ShmFrame {
             .control_points
             .extend(self.control_points().iter().map(Vector3::from));
         state.fibres.clear();
-        state
-            .fibres
-            .extend(self.fibres().iter().map(FibreState::from));
+        state.fibres.extend_from_slice(self.fibres());
         state.force = Vector3::new(h.force[0], h.force[1], h.force[2]);
         state.muscle_tendon_length = h.muscle_tendon_length;
         state.volume = h.volume;
