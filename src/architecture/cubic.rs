@@ -91,18 +91,9 @@ impl CubicSpline3 {
     /// assert!((0..=300).all(|i| { let x = s.eval(i as f64 / 100.0).x; (0.0..=1.0).contains(&x) }));
     /// ```
     pub fn pchip(x: &[f64], y: &[Vector3<f64>]) -> Option<Self> {
-        let n = x.len();
-        if n < 2 || y.len() != n {
-            return None;
-        }
-        if !strictly_increasing(x) {
-            return None;
-        }
-        Some(Self {
-            x: x.to_vec(),
-            y: y.to_vec(),
-            m: pchip_slopes(x, y),
-        })
+        // the slopes need what `from_hermite` checks: ≥ 2 nodes, as many values, x increasing
+        let valid = x.len() >= 2 && y.len() == x.len() && strictly_increasing(x);
+        Self::from_hermite(x, y, &valid.then(|| pchip_slopes(x, y))?)
     }
 
     /// Node values.

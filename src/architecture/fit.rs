@@ -107,28 +107,7 @@ pub fn fit_cvsf(
 
 /// Fit error of `solid` at digitized points.
 pub fn fit_residual(solid: &BSplineSolid, points: &[DigitisedPoint]) -> FitResidual {
-    let mut sum = 0.0;
-    let mut max = 0.0;
-    let mut max_row = 0;
-    for d in points {
-        let [u, v, w] = d.params;
-        let e = (solid.eval(u, v, w) - d.point).norm();
-        sum += e * e;
-        if e > max {
-            max = e;
-            max_row = d.row;
-        }
-    }
-    FitResidual {
-        points: points.len(),
-        rms: if points.is_empty() {
-            0.0
-        } else {
-            (sum / points.len() as f64).sqrt()
-        },
-        max,
-        max_row,
-    }
+    residual_of(solid, points, |i| points[i].point)
 }
 
 /// Builds the CVSF of `set`, fits a solid of the given lattice size and degrees,

@@ -104,7 +104,13 @@ fn check_finite_points(points: &[Vector3<f64>], what: &str) -> Result<(), Export
     Ok(())
 }
 
+/// Checks every field's name, then its length (`n` entries) and values, in order.
+fn check_fields(fields: &[Field<'_>], n: usize, what: &str) -> Result<(), ExportError> {
+    fields.iter().try_for_each(|f| check_field(f, n, what))
+}
+
 fn check_field(f: &Field<'_>, n: usize, what: &str) -> Result<(), ExportError> {
+    check_name(f)?;
     if f.len() != n {
         return Err(ExportError::FieldLength {
             name: f.name().to_string(),
@@ -338,10 +344,7 @@ pub fn write_structured_grid(
         });
     }
     check_finite_points(points, "point")?;
-    for f in point_fields {
-        check_name(f)?;
-        check_field(f, n, "point")?;
-    }
+    check_fields(point_fields, n, "point")?;
     let mut out = Out::create(path)?;
     match flavour {
         Flavour::Legacy => {
@@ -380,14 +383,8 @@ pub fn write_polylines(
             return Err(ExportError::BadCell { cell: c });
         }
     }
-    for f in point_fields {
-        check_name(f)?;
-        check_field(f, points.len(), "point")?;
-    }
-    for f in cell_fields {
-        check_name(f)?;
-        check_field(f, lines.len(), "cell")?;
-    }
+    check_fields(point_fields, points.len(), "point")?;
+    check_fields(cell_fields, lines.len(), "cell")?;
     let mut out = Out::create(path)?;
     match flavour {
         Flavour::Legacy => {
@@ -475,14 +472,8 @@ pub fn write_hex_vtu(
             return Err(ExportError::BadCell { cell: c });
         }
     }
-    for f in point_fields {
-        check_name(f)?;
-        check_field(f, points.len(), "point")?;
-    }
-    for f in cell_fields {
-        check_name(f)?;
-        check_field(f, cells.len(), "cell")?;
-    }
+    check_fields(point_fields, points.len(), "point")?;
+    check_fields(cell_fields, cells.len(), "cell")?;
     let mut out = Out::create(path)?;
     xml_header(&mut out, "UnstructuredGrid")?;
     out.s("  <UnstructuredGrid>\n")?;

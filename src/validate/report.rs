@@ -196,6 +196,19 @@ pub struct Table {
     pub checks: Vec<Check>,
 }
 
+/// The columns of [`Table::write_csv`], in order.
+const CSV_HEADER: [&str; 9] = [
+    "id",
+    "quantity",
+    "unit",
+    "myolattice",
+    "reference",
+    "bound",
+    "status",
+    "complete",
+    "note",
+];
+
 impl Table {
     /// Rows that fail.
     pub fn failures(&self) -> Vec<&Check> {
@@ -226,18 +239,7 @@ impl Table {
             source,
         };
         let mut w = csv::Writer::from_path(path).map_err(csv_err)?;
-        w.write_record([
-            "id",
-            "quantity",
-            "unit",
-            "myolattice",
-            "reference",
-            "bound",
-            "status",
-            "complete",
-            "note",
-        ])
-        .map_err(csv_err)?;
+        w.write_record(CSV_HEADER).map_err(csv_err)?;
         for c in &self.checks {
             let value = c.value.map(|v| v.to_string()).unwrap_or_default();
             w.write_record([
@@ -419,20 +421,7 @@ mod tests {
         t.write_csv(&csv_path).unwrap();
         let mut r = csv::Reader::from_path(&csv_path).unwrap();
         let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
-        assert_eq!(
-            header,
-            [
-                "id",
-                "quantity",
-                "unit",
-                "myolattice",
-                "reference",
-                "bound",
-                "status",
-                "complete",
-                "note"
-            ]
-        );
+        assert_eq!(header, CSV_HEADER);
         let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
         assert_eq!(rows.len(), t.checks.len());
         for (row, c) in rows.iter().zip(&t.checks) {

@@ -1036,14 +1036,32 @@ fn measured_range(s: &MuscleSummary, r: &[Result<LengthPoint, ProtocolError>]) -
         })
 }
 
-fn write(dir: &Path, name: &str, text: &str, out: &mut Vec<PathBuf>) -> Result<(), ValidateError> {
-    let p = dir.join(name);
-    std::fs::write(&p, text).map_err(|source| ValidateError::Io {
-        path: p.display().to_string(),
-        source,
-    })?;
-    out.push(p);
-    Ok(())
+/// A CSV file being built: a header, then one row per call, fields as `Display` prints them.
+struct Csv(String);
+
+impl Csv {
+    fn new(header: &str) -> Self {
+        Self(format!("{header}\n"))
+    }
+
+    fn row(&mut self, fields: &[&dyn std::fmt::Display]) {
+        for (i, f) in fields.iter().enumerate() {
+            let sep = if i == 0 { "" } else { "," };
+            let _ = write!(self.0, "{sep}{f}");
+        }
+        self.0.push('\n');
+    }
+
+    /// Writes the file `dir/name` and adds its path to `out`.
+    fn write(&self, dir: &Path, name: &str, out: &mut Vec<PathBuf>) -> Result<(), ValidateError> {
+        let p = dir.join(name);
+        std::fs::write(&p, &self.0).map_err(|source| ValidateError::Io {
+            path: p.display().to_string(),
+            source,
+        })?;
+        out.push(p);
+        Ok(())
+    }
 }
 
 /// Writes the measured curves beside the OpenSim ones as CSV files into `dir`:
@@ -1063,91 +1081,78 @@ pub fn write_data(
     let floor = b.activation.min_activation;
     let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
     let ob = os.case(CASE_BLOCK);
-    let mut t = String::from(
-        "norm_length,offset_m,myolattice_total_N,myolattice_passive_N,myolattice_fibre_length_m,opensim_total_N,opensim_passive_N,opensim_fibre_length_m\n",
-    );
+    let mut t = Csv::new("norm_length,offset_m,myolattice_total_N,myolattice_passive_N,myolattice_fibre_length_m,opensim_total_N,opensim_passive_N,opensim_fibre_length_m");
     for p in m.block_fl.iter().flatten() {
         let l = b.rest_length + p.offset;
         let a = ob.and_then(|c| c.isometric_at(l, 1.0));
         let r = ob.and_then(|c| c.isometric_at(l, floor));
-        let _ = writeln!(
-            t,
-            "{},{},{},{},{},{},{},{}",
-            1.0 + p.offset / (b.optimal_length * b.pennation.cos()),
-            p.offset,
-            p.total.tension,
-            p.passive.tension,
-            p.passive.fibre_length,
-            nan(a.map(|x| x.tendon_force)),
-            nan(r.map(|x| x.tendon_force)),
-            nan(r.map(|x| x.fiber_length)),
-        );
+        t.row(&[
+            &(1.0 + p.offset / (b.optimal_length * b.pennation.cos())),
+            &p.offset,
+            &p.total.tension,
+            &p.passive.tension,
+            &p.passive.fibre_length,
+            &nan(a.map(|x| x.tendon_force)),
+            &nan(r.map(|x| x.tendon_force)),
+            &nan(r.map(|x| x.fiber_length)),
+        ]);
     }
-    write(dir, "block_force_length.csv", &t, &mut out)?;
-    let mut t = String::from(
-        "norm_velocity,velocity_m_s,myolattice_N,myolattice_fibre_velocity_m_s,opensim_N\n",
-    );
+    t.write(dir, "block_force_length.csv", &mut out)?;
+    let mut t =
+        Csv::new("norm_velocity,velocity_m_s,myolattice_N,myolattice_fibre_velocity_m_s,opensim_N");
     for p in m.block_fv.iter().flatten() {
         let r = ob.and_then(|c| {
             c.isokinetic
                 .iter()
                 .find(|r| (r.velocity - p.velocity).abs() <= 1e-9 * p.velocity.abs())
         });
-        let _ = writeln!(
-            t,
-            "{},{},{},{},{}",
-            p.norm_velocity,
-            p.velocity,
-            p.tension,
-            p.fibre_velocity,
-            nan(r.map(|x| x.tendon_force))
-        );
+        t.row(&[
+            &p.norm_velocity,
+            &p.velocity,
+            &p.tension,
+            &p.fibre_velocity,
+            &nan(r.map(|x| x.tendon_force)),
+        ]);
     }
-    write(dir, "block_force_velocity.csv", &t, &mut out)?;
+    t.write(dir, "block_force_velocity.csv", &mut out)?;
     let orr = os.case(CASE_SOLEUS_RIGID);
-    let mut t = String::from(
-        "offset_m,myolattice_total_N,myolattice_passive_N,myolattice_active_N,myolattice_fibre_length_m,myolattice_pennation_deg,opensim_total_N,opensim_passive_N,opensim_active_N,opensim_fibre_length_m\n",
-    );
+    let mut t = Csv::new("offset_m,myolattice_total_N,myolattice_passive_N,myolattice_active_N,myolattice_fibre_length_m,myolattice_pennation_deg,opensim_total_N,opensim_passive_N,opensim_active_N,opensim_fibre_length_m");
     for p in m.soleus_fl.iter().flatten() {
         let l = s.rest_length + p.offset;
         let a = orr.and_then(|c| c.isometric_at(l, 1.0));
         let r = orr.and_then(|c| c.isometric_at(l, floor));
-        let _ = writeln!(
-            t,
-            "{},{},{},{},{},{},{},{},{},{}",
-            p.offset,
-            p.total.tension,
-            p.passive.tension,
-            p.total.tension - p.passive.tension,
-            p.passive.fibre_length,
-            deg(p.passive.pennation),
-            nan(a.map(|x| x.tendon_force)),
-            nan(r.map(|x| x.tendon_force)),
-            nan(a.zip(r).map(|(a, r)| a.tendon_force - r.tendon_force)),
-            nan(r.map(|x| x.fiber_length)),
-        );
+        t.row(&[
+            &p.offset,
+            &p.total.tension,
+            &p.passive.tension,
+            &(p.total.tension - p.passive.tension),
+            &p.passive.fibre_length,
+            &deg(p.passive.pennation),
+            &nan(a.map(|x| x.tendon_force)),
+            &nan(r.map(|x| x.tendon_force)),
+            &nan(a.zip(r).map(|(a, r)| a.tendon_force - r.tendon_force)),
+            &nan(r.map(|x| x.fiber_length)),
+        ]);
     }
-    write(dir, "soleus_force_length.csv", &t, &mut out)?;
-    let mut t = String::from(
-        "excitation,activation,tension_N,fibre_force_N,fibre_force_along_N,pennation_deg,settled\n",
+    t.write(dir, "soleus_force_length.csv", &mut out)?;
+    let mut t = Csv::new(
+        "excitation,activation,tension_N,fibre_force_N,fibre_force_along_N,pennation_deg,settled",
     );
     if let Ok((pts, _)) = &m.staircase {
         for p in pts {
-            let _ = writeln!(
-                t,
-                "{},{},{},{},{},{},{}",
-                p.excitation,
-                p.sample.activation,
-                p.sample.tension,
-                p.sample.fibre_force,
-                p.sample.fibre_force_along,
-                deg(p.sample.pennation),
-                p.settled
-            );
+            t.row(&[
+                &p.excitation,
+                &p.sample.activation,
+                &p.sample.tension,
+                &p.sample.fibre_force,
+                &p.sample.fibre_force_along,
+                &deg(p.sample.pennation),
+                &p.settled,
+            ]);
         }
     }
-    write(dir, "soleus_staircase.csv", &t, &mut out)?;
-    let mut t = String::from("series,time_s,tension_N,activation,fibre_length_m,pennation_deg\n");
+    t.write(dir, "soleus_staircase.csv", &mut out)?;
+    let mut t = Csv::new("series,time_s,tension_N,activation,fibre_length_m,pennation_deg");
     for (name, r) in [
         ("myolattice_isometric", &m.rise_rigid),
         ("myolattice_isometric_fine", &m.rise_rigid_fine),
@@ -1155,15 +1160,14 @@ pub fn write_data(
     ] {
         if let Ok(r) = r {
             for x in &r.samples {
-                let _ = writeln!(
-                    t,
-                    "{name},{},{},{},{},{}",
-                    x.time,
-                    x.tension,
-                    x.activation,
-                    x.fibre_length,
-                    deg(x.pennation)
-                );
+                t.row(&[
+                    &name,
+                    &x.time,
+                    &x.tension,
+                    &x.activation,
+                    &x.fibre_length,
+                    &deg(x.pennation),
+                ]);
             }
         }
     }
@@ -1173,28 +1177,39 @@ pub fn write_data(
     ] {
         if let Some(st) = c.and_then(|c| c.step.as_ref()) {
             for i in 0..st.time.len() {
-                let _ = writeln!(
-                    t,
-                    "{name},{},{},{},{},{}",
-                    st.time[i],
-                    st.tendon_force[i],
-                    st.activation[i],
-                    st.fiber_length[i],
-                    deg(st.pennation[i])
-                );
+                t.row(&[
+                    &name,
+                    &st.time[i],
+                    &st.tendon_force[i],
+                    &st.activation[i],
+                    &st.fiber_length[i],
+                    &deg(st.pennation[i]),
+                ]);
             }
         }
     }
-    write(dir, "step_responses.csv", &t, &mut out)?;
+    t.write(dir, "step_responses.csv", &mut out)?;
     Ok(out)
 }
 
-/// A plot without any data is skipped (the table says why), other plot errors are errors.
-fn skip_empty(e: plot::PlotError) -> Result<Option<PathBuf>, ValidateError> {
-    match e {
-        plot::PlotError::NoData { .. } => Ok(None),
-        e => Err(e.into()),
+/// Draws a line chart into `dir/name` and adds it to `out`; a chart without any data is
+/// skipped (the table says why), other plot errors are errors.
+fn chart(
+    dir: &Path,
+    name: &str,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    out: &mut Vec<PathBuf>,
+) -> Result<(), ValidateError> {
+    let p = dir.join(name);
+    match plot::line_chart(&p, title, x_label, y_label, series) {
+        Ok(()) => out.push(p),
+        Err(plot::PlotError::NoData { .. }) => {}
+        Err(e) => return Err(e.into()),
     }
+    Ok(())
 }
 
 /// Draws the comparison plots into `dir`: `force_length_block.png`, `force_length_soleus.png`,
@@ -1238,9 +1253,9 @@ pub fn write_plots(
     );
     let os_t = os_rows(ob, 1.0, &|l, f| (lnorm(l), f / fmax));
     let os_p = os_rows(ob, floor, &|l, f| (lnorm(l), f / fmax));
-    let p = dir.join("force_length_block.png");
-    let written = plot::line_chart(
-        &p,
+    chart(
+        dir,
+        "force_length_block.png",
         "Parallel-fibred block: isometric force–length (rigid tendon)",
         "fibre length / L_opt",
         "tendon force / F_max",
@@ -1262,9 +1277,8 @@ pub fn write_plots(
                 points: &os_p,
             },
         ],
-    )
-    .map_or_else(skip_empty, |()| Ok(Some(p)))?;
-    out.extend(written);
+        &mut out,
+    )?;
 
     let orr = os.case(CASE_SOLEUS_RIGID);
     let ml_a = pts(
@@ -1279,9 +1293,9 @@ pub fn write_plots(
         .zip(&os_0)
         .map(|(a, r)| (a.0, a.1 - r.1))
         .collect();
-    let p = dir.join("force_length_soleus.png");
-    let written = plot::line_chart(
-        &p,
+    chart(
+        dir,
+        "force_length_soleus.png",
         "Soleus: isometric force–length (rigid tendon)",
         "muscle–tendon length change (mm)",
         "tendon force (N)",
@@ -1303,9 +1317,8 @@ pub fn write_plots(
                 points: &os_0,
             },
         ],
-    )
-    .map_or_else(skip_empty, |()| Ok(Some(p)))?;
-    out.extend(written);
+        &mut out,
+    )?;
 
     let mut ml_v: Vec<(f64, f64)> = m
         .block_fv
@@ -1326,9 +1339,9 @@ pub fn write_plots(
                 .collect()
         })
         .unwrap_or_default();
-    let p = dir.join("force_velocity.png");
-    let written = plot::line_chart(
-        &p,
+    chart(
+        dir,
+        "force_velocity.png",
         "Parallel-fibred block: isokinetic force–velocity at L_opt",
         "muscle–tendon velocity / (v_max L_opt)",
         "tendon force / F_max",
@@ -1342,9 +1355,8 @@ pub fn write_plots(
                 points: &os_v,
             },
         ],
-    )
-    .map_or_else(skip_empty, |()| Ok(Some(p)))?;
-    out.extend(written);
+        &mut out,
+    )?;
 
     let series = |r: &Result<StepResponse, ProtocolError>,
                   f: &dyn Fn(&super::Sample) -> (f64, f64)| {
@@ -1372,9 +1384,9 @@ pub fn write_plots(
     let n1 = format!("myolattice rigid, dt {dt_ms} ms");
     let n2 = format!("myolattice rigid, dt {fine_ms} ms");
     let n3 = format!("myolattice tendon {:.0} N/mm", m.tendon_stiffness / 1e3);
-    let p = dir.join("force_rise.png");
-    let written = plot::line_chart(
-        &p,
+    chart(
+        dir,
+        "force_rise.png",
         "Soleus: tendon force after an excitation step at t = 0",
         "time (ms)",
         "tendon force (N)",
@@ -1400,17 +1412,16 @@ pub fn write_plots(
                 points: &o2,
             },
         ],
-    )
-    .map_or_else(skip_empty, |()| Ok(Some(p)))?;
-    out.extend(written);
+        &mut out,
+    )?;
 
     let pf = series(&m.rise_tendon, &|x| (x.tension, deg(x.pennation)));
     let opf = os_series(CASE_SOLEUS_TENDON, &|st, i| {
         (st.tendon_force[i], deg(st.pennation[i]))
     });
-    let p = dir.join("pennation_force.png");
-    let written = plot::line_chart(
-        &p,
+    chart(
+        dir,
+        "pennation_force.png",
         "Soleus: pennation against tendon force, step through the tendon",
         "tendon force (N)",
         "mean pennation (deg)",
@@ -1424,9 +1435,8 @@ pub fn write_plots(
                 points: &opf,
             },
         ],
-    )
-    .map_or_else(skip_empty, |()| Ok(Some(p)))?;
-    out.extend(written);
+        &mut out,
+    )?;
     Ok(out)
 }
 

@@ -2,7 +2,7 @@
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `myolattice eval`.
 #[derive(Debug, Args)]
@@ -38,16 +38,8 @@ pub struct ExportArgs {
 }
 
 /// Reads `u,v,w` rows; errors name the file, row and column.
-fn read_params(path: &PathBuf) -> Result<Vec<[f64; 3]>> {
-    crate::limits::check_file(path, "params CSV")?;
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .with_context(|| format!("cannot open {}", path.display()))?;
-    let headers = rdr
-        .headers()
-        .with_context(|| format!("{}: cannot read header", path.display()))?
-        .clone();
+fn read_params(path: &Path) -> Result<Vec<[f64; 3]>> {
+    let (mut rdr, headers) = crate::limits::open_csv(path, "params CSV")?;
     let mut cols = [0usize; 3];
     for (c, name) in ["u", "v", "w"].iter().enumerate() {
         cols[c] = headers.iter().position(|h| h == *name).with_context(|| {

@@ -177,6 +177,25 @@ pub fn read_text(path: &Path, what: &str) -> Result<String> {
         .map_err(|e| anyhow::anyhow!("cannot read {what} {}: {e}", path.display()))
 }
 
+/// Opens a CSV file with a header row (fields trimmed) after [`check_file`]; returns the
+/// reader and the header. Errors name the file.
+pub fn open_csv(
+    path: &Path,
+    what: &str,
+) -> Result<(csv::Reader<std::fs::File>, csv::StringRecord)> {
+    use anyhow::Context as _;
+    check_file(path, what)?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .with_context(|| format!("cannot open {}", path.display()))?;
+    let headers = rdr
+        .headers()
+        .with_context(|| format!("{}: cannot read header", path.display()))?
+        .clone();
+    Ok((rdr, headers))
+}
+
 /// Refuses a simulated `duration` (s) beyond `--max-duration`.
 pub fn check_duration(duration: f64) -> Result<()> {
     let max = get().max_duration;

@@ -222,15 +222,7 @@ impl Schedule {
 }
 
 fn read_schedule(path: &Path, groups: &[String]) -> Result<Schedule> {
-    crate::limits::check_file(path, "excitation CSV")?;
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .with_context(|| format!("cannot open {}", path.display()))?;
-    let headers = rdr
-        .headers()
-        .with_context(|| format!("{}: cannot read header", path.display()))?
-        .clone();
+    let (mut rdr, headers) = crate::limits::open_csv(path, "excitation CSV")?;
     let col = |name: &str| headers.iter().position(|h| h == name);
     let time_col =
         col("time").with_context(|| format!("{}: missing column `time`", path.display()))?;
