@@ -31,8 +31,8 @@ fi
 # (about 4 CPU-minutes, 2 minutes on 2 cores; the default build's artefacts cannot be reused
 # because Cargo unifies dependency features per build).
 log "core alone: no adapter dependency, builds, unit tests pass (--no-default-features)"
-if cargo tree --release --no-default-features --edges normal --prefix none \
-    | grep -E '^(ros2-client|rustdds|iceoryx2|mcap|plotters|smol|signal-hook|async-channel|clap|serde_json|cdr-encoding) '; then
+core_deps="$(cargo tree --no-default-features --edges normal --prefix none)"
+if grep -E '^(ros2-client|rustdds|iceoryx2|mcap|plotters|smol|signal-hook|async-channel|clap|serde_json|cdr-encoding) ' <<<"$core_deps"; then
   echo "the core depends on an adapter crate (listed above)" >&2
   exit 1
 fi
