@@ -16,7 +16,6 @@
 pub mod args;
 pub mod backend;
 pub mod factory;
-pub mod files;
 pub mod input;
 pub mod kinematics;
 pub mod markers;
@@ -24,6 +23,8 @@ pub mod model_info;
 pub mod muscles;
 pub mod node;
 pub mod qos;
+/// Reading input files with limits (moved to [`crate::io::files`]; the path stays).
+pub use crate::io::files;
 mod real;
 pub mod realtime;
 pub mod settings;

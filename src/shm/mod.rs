@@ -75,7 +75,7 @@ mod subscriber;
 use std::path::PathBuf;
 
 pub use frame::{
-    check_header, fnv1a64, header_field_offsets, model_hash, model_hash_of, FrameError, ShmFibre,
+    check_header, fnv1a64, header_field_offsets, model_hash, model_hash_of, FrameError,
     ShmFrameHeader, ShmLayout, ShmPoint, ShmWord, FIBRE_STRIDE, HEADER_TYPE_NAME, LAYOUT_VERSION,
     MAGIC, MAX_JOINT_TORQUES, POINT_STRIDE, WORD_TYPE_NAME,
 };
