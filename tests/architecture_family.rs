@@ -46,25 +46,20 @@ fn check(errs: &[myolattice::architecture::synthetic::HalfErrors], what: &str) {
 /// strict both ways: every other case must fit and measure within tolerance, and each
 /// listed case must still miss in the stated way (so a fix shows up and the list shrinks).
 ///
-/// - Volume 2–3.6 % low at noise ≥ 0.25 mm: the smoothing CVSF itself is small (the solid
-///   follows it to 0.1 %). Diagnosed on case 58: noise-free the volume is exact (the
-///   interpolating CVSF is used); with the smoothing CVSF it is −0.7 % at 0.1 mm noise,
-///   −1.9 % at 0.3 mm, −3.2 % at 0.5 mm, and +1.5 % at 0.42 mm without clusters and gaps.
-///   Not the along-fibre smoothing (fibres are straight lines at every λ tried), nor the
-///   smoothing across fibres and layers (switching it off changes the volume by 0.1 %), nor
-///   the merging of end points: the remaining suspects are the PCHIP interpolation across
-///   fibres and layers (Fritsch–Carlson slopes are only first-order accurate on uneven
-///   nodes) and the sorting of noisy points by projection near the fibre ends.
-/// - CVSF folds at a face (det J < 0 on < 1 % of the check grid, at a face or corner):
-///   the smoothing CVSF still folds where a boundary fibre's noise (0.2–0.4 mm) tilts it
-///   towards the face; the diagnosis names the layer and fibre.
-const KNOWN_FAILURES: [(usize, &str); 6] = [
+/// - Volume 2.1–3.6 % off at noise ≥ 0.25 mm: sampling error of the data, not a bias of
+///   the method. Re-digitizing case 58 twenty times (same muscle, 0.42 mm noise, new
+///   points) gives a volume error of −0.02 % on average with an SD of 1.47 % on its thin
+///   half (4 layers, 29 fibres, 5–10 mm thick); the listed draw is a 2-SD one. The error
+///   comes from the faces of the solid (deep and superficial aponeuroses: where each fibre
+///   starts and ends, one noisy point each; first and last fibres), whose mean position
+///   the data fix only to about σ/√N (N fibres): σ·A/(V√N) summed over the faces predicts
+///   an SD of 1.2 % for that half. Smoothing across fibres cannot help (it keeps the mean
+///   of the face), and more smoothing biases the lengths.
+const KNOWN_FAILURES: [(usize, &str); 4] = [
     (41, "volume"),
     (58, "volume"),
     (59, "volume"),
     (62, "volume"),
-    (128, "folds"),
-    (168, "folds"),
 ];
 
 #[test]

@@ -55,6 +55,13 @@
 //!    the issue-13 muscle); the projection cannot, as long as a fibre turns by less than
 //!    90°. Every digitized row keeps its node ([`Cvsf::node_of`]) for residuals and
 //!    diagnoses. A fibre shorter than 2σ keeps two nodes (its two halves).
+//!    **Short fibres borrow their axis.** The principal axis of a fibre whose points span
+//!    less than 8σ along it is noise (at a thin wedge corner of the issue-13 family a 0.5 mm
+//!    fibre under 0.47 mm noise got an axis 141° from the truth, reversed the fibre and
+//!    folded the CVSF); such a fibre is projected on the mean axis of the nearest longer
+//!    fibres on either side in its layer, and keeps all its points (merging would leave two
+//!    half-means whose direction is again noise): its smoothing spline is then the
+//!    least-squares line, which runs forward along the borrowed axis whatever the noise.
 //! 2. **Along each fibre, a cubic smoothing spline** (penalised least squares in that
 //!    parameter, Reinsch 1967) instead of interpolation: it cannot chase noise, and as λ
 //!    grows it tends to the least-squares line, so a gap between clusters is bridged
@@ -83,7 +90,17 @@
 //! 4. **Dense check.** [`Cvsf::check_det`] evaluates det J on an n³ grid including the
 //!    faces, edges and corners (the fit samples there, and folds start at thin
 //!    corners); [`Cvsf::diagnose`] turns a fold into the layer, fibre and CSV rows
-//!    around it.
+//!    around it. A fold of the smoothing CVSF confined to the faces of the cube (at most
+//!    1 % of the grid: a boundary fibre whose noise tilts it towards the face) is left to
+//!    the approximating fit ([`super::fit_prepared`]), whose solid is kept only if it
+//!    passes its own dense check; a fold inside the cube is refused with the diagnosis.
+//!
+//! **What the data cannot fix.** The faces of the volume are set by one noisy point per
+//! fibre end and by the boundary fibres, so their mean position, and hence the volume, has
+//! a sampling error of about σ/√N per face (N fibres) that no smoothing removes (smoothing
+//! along a face keeps its mean). For a thin muscle digitized with few fibres and 0.4 mm
+//! noise this is 1–1.5 % (SD) of the volume; it is a spread, not a bias (see the
+//! family test in `tests/architecture_family.rs`).
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -543,11 +560,19 @@ impl Cvsf {
                 .collect();
             lens.iter().sum::<f64>() / lens.len().max(1) as f64
         };
-        let build = |tol: f64| -> Result<Vec<(FibreSmoother, Vec<usize>)>, CvsfError> {
+        let build = |sd: f64| -> Result<Vec<(FibreSmoother, Vec<usize>)>, CvsfError> {
             let mut out = Vec::with_capacity(set.fibre_count());
             for layer in &set.layers {
-                for fib in &layer.fibres {
-                    let (params, pts, node_of) = merge_projected(&fib.points, tol);
+                for (fib, (axis, borrowed)) in layer.fibres.iter().zip(fibre_axes(layer, sd)) {
+                    // a short fibre on a borrowed axis keeps every point: merging would leave
+                    // two half-means, whose direction is noise; its smoothing spline is the
+                    // least-squares line, which runs forward along the axis whatever the noise
+                    let tol = if borrowed {
+                        COINCIDENT_TOLERANCE
+                    } else {
+                        (2.0 * sd).max(COINCIDENT_TOLERANCE)
+                    };
+                    let (params, pts, node_of) = merge_projected(&fib.points, tol, axis);
                     if pts.len() < 2 {
                         return Err(bad(
                             layer.id,
@@ -581,7 +606,7 @@ impl Cvsf {
             .map(|x| x.0)
             .unwrap_or(0.0),
         };
-        let prepared = build((2.0 * sd).max(COINCIDENT_TOLERANCE))?;
+        let prepared = build(sd)?;
         let smoothers: Vec<FibreSmoother> = prepared.iter().map(|x| x.0.clone()).collect();
         let mut choice = choose_known_noise(&smoothers, sd);
         let mut layers = Vec::with_capacity(set.layers.len());
@@ -1007,15 +1032,9 @@ pub fn summarise_dets(dets: &[f64], n: usize) -> DetCheck {
     }
 }
 
-/// The points of a noisy fibre ordered and merged along its direction: each point's
-/// parameter is its projection on the fibre's principal axis (the leading eigenvector of
-/// the points' covariance, oriented from the first point to the last), points are sorted
-/// by it, and runs whose parameters lie within `tol` of the run's mean are averaged into
-/// one node. Returns the node parameters (m, strictly increasing), the node positions and
-/// the node of every input point. Chord length would count every zig-zag of the noise as
-/// progress along the fibre and keep a point that noise moved backwards behind its
-/// successor, which bends the smoothing spline; the projection cannot.
-fn merge_projected(points: &[Vector3<f64>], tol: f64) -> (Vec<f64>, Vec<Vector3<f64>>, Vec<usize>) {
+/// The principal axis of a fibre's points (leading eigenvector of their covariance,
+/// oriented from the first point to the last) and the points' extent along it (m).
+fn principal_axis(points: &[Vector3<f64>]) -> (Vector3<f64>, f64) {
     let n = points.len();
     let mean = points.iter().sum::<Vector3<f64>>() / n.max(1) as f64;
     let mut cov = Matrix3::zeros();
@@ -1031,6 +1050,64 @@ fn merge_projected(points: &[Vector3<f64>], tol: f64) -> (Vec<f64>, Vec<Vector3<
     if n >= 2 && axis.dot(&(points[n - 1] - points[0])) < 0.0 {
         axis = -axis;
     }
+    let (lo, hi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            let t = p.dot(&axis);
+            (lo.min(t), hi.max(t))
+        });
+    (axis, (hi - lo).max(0.0))
+}
+
+/// Extent (along its own axis) below which a fibre's direction is taken from its
+/// neighbours, in noise SDs: the points of a fibre shorter than a few σ scatter in a ball
+/// and their principal axis, even its orientation, is noise.
+const RELIABLE_EXTENT: f64 = 8.0;
+
+/// The projection axis of every fibre of `layer` for noise `sd`: its own principal axis if
+/// its points extend over more than [`RELIABLE_EXTENT`]·σ along it, else the mean axis of
+/// the nearest such fibres on either side in the layer (its own if there are none), with
+/// a flag for the borrowed ones.
+fn fibre_axes(layer: &super::fibre_set::Layer, sd: f64) -> Vec<(Vector3<f64>, bool)> {
+    let own: Vec<(Vector3<f64>, f64)> = layer
+        .fibres
+        .iter()
+        .map(|f| principal_axis(&f.points))
+        .collect();
+    let reliable = |j: usize| !(sd > 0.0) || own[j].1 > RELIABLE_EXTENT * sd;
+    (0..own.len())
+        .map(|j| {
+            if reliable(j) {
+                return (own[j].0, false);
+            }
+            let left = (0..j).rev().find(|&i| reliable(i));
+            let right = (j + 1..own.len()).find(|&i| reliable(i));
+            let mut sum = Vector3::zeros();
+            for i in left.into_iter().chain(right) {
+                sum += own[i].0;
+            }
+            match sum.try_normalize(1e-12) {
+                Some(a) => (a, true),
+                None => (own[j].0, false),
+            }
+        })
+        .collect()
+}
+
+/// The points of a noisy fibre ordered and merged along its direction: each point's
+/// parameter is its projection on `axis` (the fibre's principal axis, or its neighbours'
+/// for a fibre too short for its own: [`fibre_axes`]), points are sorted
+/// by it, and runs whose parameters lie within `tol` of the run's mean are averaged into
+/// one node. Returns the node parameters (m, strictly increasing), the node positions and
+/// the node of every input point. Chord length would count every zig-zag of the noise as
+/// progress along the fibre and keep a point that noise moved backwards behind its
+/// successor, which bends the smoothing spline; the projection cannot.
+fn merge_projected(
+    points: &[Vector3<f64>],
+    tol: f64,
+    axis: Vector3<f64>,
+) -> (Vec<f64>, Vec<Vector3<f64>>, Vec<usize>) {
+    let n = points.len();
     let tau: Vec<f64> = points.iter().map(|p| (p - points[0]).dot(&axis)).collect();
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| tau[a].total_cmp(&tau[b]));

@@ -211,10 +211,14 @@ pub enum SolidMethod {
 pub struct PreparedCvsf {
     /// The CVSF used.
     pub cvsf: Cvsf,
-    /// Its dense det J check (valid).
+    /// Its dense det J check (valid unless `fold` is set).
     pub check: DetCheck,
     /// The check of the interpolating CVSF when it was tried and folded.
     pub interpolating_fold: Option<Box<FoldDiagnosis>>,
+    /// Where the smoothing CVSF itself folds, if it does. [`fit_prepared`] then uses only the
+    /// approximating fit, keeps its solid only if that passes the dense det J check, and
+    /// otherwise returns this diagnosis ([`ArchitectureFitError::CvsfFolds`]).
+    pub fold: Option<Box<FoldDiagnosis>>,
     /// Noise estimates (always computed, for the report).
     pub noise_estimate: NoiseEstimate,
     /// Noise SD per coordinate used as the target of `--lattice auto` (m).
@@ -350,6 +354,7 @@ pub fn prepare_cvsf(
                             cvsf,
                             check,
                             interpolating_fold: None,
+                            fold: None,
                             noise_estimate: estimate,
                             noise_sd: est_sd,
                             notes,
@@ -372,7 +377,8 @@ pub fn prepare_cvsf(
         }
     };
     let cvsf = Cvsf::smoothed(set, level)?;
-    let check = cvsf.check_det(opts.check_grid);
+    let dets = cvsf.det_grid(opts.check_grid);
+    let check = summarise_dets(&dets, opts.check_grid.max(2));
     let CvsfMethod::Smoothing(choice) = cvsf.method() else {
         unreachable!("smoothed CVSF")
     };
@@ -388,21 +394,50 @@ pub fn prepare_cvsf(
         check.min_relative,
         n = check.grid
     ));
-    if !check.valid() {
-        return Err(ArchitectureFitError::CvsfFolds(Box::new(cvsf.diagnose(
-            set,
-            &check,
-            "the smoothing CVSF",
-        ))));
+    let fold = (!check.valid()).then(|| Box::new(cvsf.diagnose(set, &check, "the smoothing CVSF")));
+    if let Some(d) = &fold {
+        if !boundary_fold(&dets, check.grid) {
+            return Err(ArchitectureFitError::CvsfFolds(d.clone()));
+        }
+        notes.push(format!(
+            "{d}; the fold is confined to the faces of the parameter cube (where the smoothed fibre ends \
+             and the boundary fibres carry the whole noise): trying the approximating fit, whose solid is kept \
+             only if det J > 0 on the dense check"
+        ));
     }
     Ok(PreparedCvsf {
         cvsf,
         check,
         interpolating_fold,
+        fold,
         noise_estimate: estimate,
         noise_sd: choice.noise_sd,
         notes,
     })
+}
+
+/// Largest fraction of the dense check grid on which a fold of the smoothing CVSF confined
+/// to the faces of the parameter cube is left to the approximating fit.
+pub const BOUNDARY_FOLD_LIMIT: f64 = 0.01;
+
+/// Whether the det J ≤ 0 samples of an `n³` check grid (index `i + n·(j + n·k)`) all lie
+/// on the faces of the cube and make up at most [`BOUNDARY_FOLD_LIMIT`] of it: a local
+/// defect at a thin corner or along a noisy boundary fibre, which a least-squares solid
+/// with a smoothness penalty can bridge. A fold inside the cube (e.g. a fibre digitized
+/// backwards) is a fault of the data and is refused.
+fn boundary_fold(dets: &[f64], n: usize) -> bool {
+    let on_face = |i: usize| i == 0 || i + 1 == n;
+    let mut folded = 0usize;
+    for (idx, d) in dets.iter().enumerate() {
+        if !(*d > 0.0) {
+            folded += 1;
+            let (i, j, k) = (idx % n, (idx / n) % n, idx / (n * n));
+            if !(on_face(i) || on_face(j) || on_face(k)) {
+                return false;
+            }
+        }
+    }
+    (folded as f64) <= BOUNDARY_FOLD_LIMIT * dets.len() as f64
 }
 
 /// Dense det J check of a solid: a uniform grid (both ends included) with at least
@@ -514,6 +549,7 @@ pub fn fit_prepared(
     let mut notes = Vec::new();
     let (solid, report) = fit_cvsf(cvsf, size, degrees)?;
     let check = solid_det_check(&solid, CHECK_GRID);
+    let interpolating_ok = check.valid() && prep.fold.is_none();
     let finish = |solid: BSplineSolid, report, method, check, notes| SolidFit {
         residual: fit_residual(&solid, &points),
         cvsf_residual: residual_of(&solid, &points, |i| reference[i]),
@@ -523,7 +559,7 @@ pub fn fit_prepared(
         check,
         notes,
     };
-    if check.valid() {
+    if interpolating_ok {
         return Ok(finish(
             solid,
             report,
@@ -532,10 +568,17 @@ pub fn fit_prepared(
             notes,
         ));
     }
-    notes.push(format!(
-        "the interpolating fit (Eq. 4) folds (det J = {:.3} x median at (u,v,w) = ({:.3}, {:.3}, {:.3})); using the approximating least-squares fit",
-        check.min_relative, check.at[0], check.at[1], check.at[2]
-    ));
+    if prep.fold.is_some() {
+        notes.push(
+            "the smoothing CVSF folds locally: using the approximating least-squares fit (not Eq. 4, which reproduces the CVSF at the faces and corners)"
+                .to_string(),
+        );
+    } else {
+        notes.push(format!(
+            "the interpolating fit (Eq. 4) folds (det J = {:.3} x median at (u,v,w) = ({:.3}, {:.3}, {:.3})); using the approximating least-squares fit",
+            check.min_relative, check.at[0], check.at[1], check.at[2]
+        ));
+    }
     let samples = [0, 1, 2].map(|a| 3 * size[a] + 1);
     let grid = {
         let g = [0, 1, 2].map(|a| unit_grid(samples[a]));
@@ -563,6 +606,9 @@ pub fn fit_prepared(
             ));
         }
         last = check;
+    }
+    if let Some(d) = &prep.fold {
+        return Err(ArchitectureFitError::CvsfFolds(d.clone()));
     }
     let nearest = [0, 1, 2].map(|a| {
         let g = knots[a].greville();

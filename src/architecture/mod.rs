@@ -36,7 +36,7 @@ pub use fit::{
     cvsf_at_points, estimate_noise, fit_auto_lattice, fit_cvsf, fit_fibre_set, fit_prepared,
     fit_residual, fit_robust, prepare_cvsf, solid_det_check, ArchitectureFitError, FibreFit,
     FitOptions, FitResidual, LatticeTrial, NoiseEstimate, NoiseOption, PreparedCvsf, RobustFit,
-    SolidFit, SolidMethod, AUTO_MAX, LS_PENALTIES,
+    SolidFit, SolidMethod, AUTO_MAX, BOUNDARY_FOLD_LIMIT, LS_PENALTIES,
 };
 pub use measure::{
     angle_to_plane, fibre_length, fibre_length_tol, measure_fibres, pennation, sobol_seeds,
