@@ -46,20 +46,29 @@ fn check(errs: &[myolattice::architecture::synthetic::HalfErrors], what: &str) {
 /// strict both ways: every other case must fit and measure within tolerance, and each
 /// listed case must still miss in the stated way (so a fix shows up and the list shrinks).
 ///
-/// - Volume 2.1–3.6 % off at noise ≥ 0.25 mm: sampling error of the data, not a bias of
-///   the method. Re-digitizing case 58 twenty times (same muscle, 0.42 mm noise, new
-///   points) gives a volume error of −0.02 % on average with an SD of 1.47 % on its thin
-///   half (4 layers, 29 fibres, 5–10 mm thick); the listed draw is a 2-SD one. The error
-///   comes from the faces of the solid (deep and superficial aponeuroses: where each fibre
-///   starts and ends, one noisy point each; first and last fibres), whose mean position
-///   the data fix only to about σ/√N (N fibres): σ·A/(V√N) summed over the faces predicts
-///   an SD of 1.2 % for that half. Smoothing across fibres cannot help (it keeps the mean
-///   of the face), and more smoothing biases the lengths.
-const KNOWN_FAILURES: [(usize, &str); 4] = [
-    (41, "volume"),
-    (58, "volume"),
-    (59, "volume"),
-    (62, "volume"),
+/// - Volume 2.0–2.7 % off (either sign) at noise ≥ 0.2 mm: sampling error of the data,
+///   not a bias of the method. Re-digitizing one such muscle twenty times (the thin half
+///   of the earlier family's case 58: 4 layers, 29 fibres, 5–10 mm thick, 0.42 mm noise)
+///   gives a volume error of −0.02 % on average with an SD of 1.47 %. The error comes from
+///   the faces of the solid (where each fibre starts and ends, one noisy point each; the
+///   first and last fibres), whose mean position the data fix only to about σ/√N
+///   (N fibres): σ·A/(V√N) summed over the faces predicts an SD of 1.2 % for that half.
+///   Smoothing across fibres cannot help (it keeps the mean of a face), and more
+///   smoothing biases the lengths.
+/// - CVSF folds at the thin wedge corner (ũ, ṽ, w̃) ≈ (1, 0, 1) or along the first fibre of
+///   a layer, over more than 1 % of the check grid or inside the cube: the corner fibres
+///   are 1–3 mm long under 0.2–0.3 mm noise, and their ends cross the neighbours' (the
+///   diagnosis names the layer and fibre). Not yet fixed.
+const KNOWN_FAILURES: [(usize, &str); 9] = [
+    (10, "folds"),
+    (41, "folds"),
+    (66, "volume"),
+    (86, "volume"),
+    (91, "folds"),
+    (95, "volume"),
+    (111, "volume"),
+    (140, "volume"),
+    (173, "volume"),
 ];
 
 #[test]
@@ -125,11 +134,11 @@ fn random_analytic_muscles_fit_and_measure() {
         "cases that fail (left) differ from the diagnosed known failures (right)"
     );
     // the family really covers what the issue lists. Thin wedges (true det J 3–6 % of
-    // the centre) are drawn in 1 case in 3 but most such draws are rejected (no corner in
-    // 3–6 %), so only about 1 case in 20 is a wedge (9 of the first 200).
+    // the centre, set by bisection) are drawn in 1 case in 3 and kept through the
+    // rejection of invalid draws, so about a third of the cases are wedges.
     if n >= 200 {
         assert!(
-            bipennate >= n / 6 && wedges >= n / 40 && noisy >= n / 10 && clean >= n / 50,
+            bipennate >= n / 6 && wedges >= n / 4 && noisy >= n / 10 && clean >= n / 50,
             "bipennate {bipennate}, wedges {wedges}, noisy {noisy}, clean {clean}"
         );
     }

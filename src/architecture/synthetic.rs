@@ -486,7 +486,8 @@ impl AnalyticMuscle {
     /// Draws a random valid case from `rng`: unipennate or bipennate (1 in 3), pennation
     /// 5–45° with a gradient of up to ±15° along the muscle, curved deep (sag up to 3 mm)
     /// and superficial aponeuroses, fibre lengths varying ±30 %, a thin wedge corner
-    /// (true det J 3–6 % of its centre value) in 1 case in 3, 4–8 layers of 6–12 fibres
+    /// (true det J 3–6 % of its centre value, set by bisection on the corner's thickness) in
+    /// 1 case in 3 (drawn before the retries of invalid draws, so wedges keep that share), 4–8 layers of 6–12 fibres
     /// (counts differ between layers), 5–15 points per fibre, noise 0–0.5 mm.
     ///
     /// # Examples
@@ -498,17 +499,19 @@ impl AnalyticMuscle {
     /// assert!(m.halves[0].volume().unwrap() > 0.0);
     /// ```
     pub fn random(rng: &mut SplitMix64) -> Self {
+        // the kind is drawn once, before the retries, so that the rejection of invalid
+        // draws (more frequent for wedges) does not thin out the wedges
+        let wedge = rng.uniform() < 1.0 / 3.0;
         for _ in 0..100_000 {
-            if let Some(m) = Self::try_random(rng) {
+            if let Some(m) = Self::try_random(rng, wedge) {
                 return m;
             }
         }
         panic!("no valid random muscle in 100000 draws");
     }
 
-    fn try_random(rng: &mut SplitMix64) -> Option<Self> {
+    fn try_random(rng: &mut SplitMix64, wedge: bool) -> Option<Self> {
         let bipennate = rng.uniform() < 1.0 / 3.0;
-        let wedge = rng.uniform() < 1.0 / 3.0;
         let noise_sd = rng.range(0.0, 0.5e-3);
         let n_halves = if bipennate { 2 } else { 1 };
         let extent = rng.range(0.04, 0.08);
@@ -524,49 +527,79 @@ impl AnalyticMuscle {
             // centre fibre length 30–60 mm → thickness at the centre
             let lc = rng.range(0.03, 0.06);
             let hc = lc * amid.sin();
-            let (d0, dm, d1, phi) = if wedge {
-                let rho = rng.range(0.13, 0.2);
-                (rho, 1.0, 1.0 + rng.range(0.0, 0.3), (rho, 1.0))
-            } else {
-                let d = rng.range(-0.3, 0.3);
-                let g = rng.range(-0.2, 0.2);
-                (
-                    1.0 - d,
-                    1.0 + rng.range(-0.1, 0.1),
-                    1.0 + d,
-                    (1.0 - g, 1.0 + g),
-                )
-            };
-            // H through (0, hc d0), (S/2, hc dm), (S, hc d1)
-            let (y0, ym, y1) = (hc * d0, hc * dm, hc * d1);
-            let s = extent;
-            let q = 2.0 * (y0 - 2.0 * ym + y1) / (s * s);
-            let k = (y1 - y0) / s - q * s;
+            // a wedge: the thickness at s = 0 and along z = 0 is a fraction ρ of the
+            // centre's, so the corner (0, 0) is thin; ρ is set below for a drawn ratio
+            let grow = rng.range(0.0, 0.3);
+            let (d, g, dmid) = (
+                rng.range(-0.3, 0.3),
+                rng.range(-0.2, 0.2),
+                1.0 + rng.range(-0.1, 0.1),
+            );
             let sag = rng.range(0.0, 0.003) * if rng.uniform() < 0.5 { 1.0 } else { -1.0 };
-            let half = PennateHalf {
-                extent,
-                width,
-                alpha: (a0, a1),
-                thickness: (y0, k, q),
-                phi,
-                deep_curvature: sag / (0.5 * width).powi(2),
-                side: if h == 0 { 1.0 } else { -1.0 },
+            let target = rng.range(0.03, 0.06);
+            let make = |rho: f64| {
+                let (d0, dm, d1, phi) = if wedge {
+                    (rho, 1.0, 1.0 + grow, (rho, 1.0))
+                } else {
+                    (1.0 - d, dmid, 1.0 + d, (1.0 - g, 1.0 + g))
+                };
+                // H through (0, hc d0), (S/2, hc dm), (S, hc d1)
+                let (y0, ym, y1) = (hc * d0, hc * dm, hc * d1);
+                let s = extent;
+                let q = 2.0 * (y0 - 2.0 * ym + y1) / (s * s);
+                let k = (y1 - y0) / s - q * s;
+                PennateHalf {
+                    extent,
+                    width,
+                    alpha: (a0, a1),
+                    thickness: (y0, k, q),
+                    phi,
+                    deep_curvature: sag / (0.5 * width).powi(2),
+                    side: if h == 0 { 1.0 } else { -1.0 },
+                }
             };
-            // validity: every fibre ends, det J > 0 on a grid, fibres not too short
-            let centre = half.det_j(0.5, 0.5, 0.5)?;
-            let mut min_ratio = f64::INFINITY;
             let g: Vec<f64> = (0..9).map(|i| i as f64 / 8.0).collect();
-            for &u in &g {
-                for &v in &g {
-                    for &w in &g {
-                        let d = half.det_j(u, v, w)? / centre;
-                        if !(d > 0.0) {
-                            return None;
+            // smallest det J over the centre's on a 9³ grid (faces, edges, corners included);
+            // None if a fibre never ends or det J ≤ 0 somewhere
+            let min_ratio_of = |half: &PennateHalf| -> Option<f64> {
+                let centre = half.det_j(0.5, 0.5, 0.5)?;
+                let mut r = f64::INFINITY;
+                for &u in &g {
+                    for &v in &g {
+                        for &w in &g {
+                            let x = half.det_j(u, v, w)? / centre;
+                            if !(x > 0.0) {
+                                return None;
+                            }
+                            r = r.min(x);
                         }
-                        min_ratio = min_ratio.min(d);
                     }
                 }
-            }
+                Some(r)
+            };
+            let half = if wedge {
+                // the ratio grows with ρ: bisection for the drawn target (3–6 %), as in
+                // issue13_muscle, so that a wedge is drawn in 1 case in 3 and kept
+                let (mut lo, mut hi) = (0.01, 0.6);
+                let r_lo = min_ratio_of(&make(lo)).unwrap_or(0.0);
+                let r_hi = min_ratio_of(&make(hi))?;
+                if !(r_lo < target && r_hi > target) {
+                    return None;
+                }
+                for _ in 0..30 {
+                    let mid = 0.5 * (lo + hi);
+                    if min_ratio_of(&make(mid)).is_none_or(|r| r < target) {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                make(hi)
+            } else {
+                make(1.0)
+            };
+            // validity: every fibre ends, det J > 0 on a grid, fibres not too short
+            let min_ratio = min_ratio_of(&half)?;
             half.volume().filter(|v| *v > 0.0)?;
             // realistic ends: pennation of at least 4° against both aponeuroses
             for &v in &g {
