@@ -189,7 +189,7 @@ impl MuscleBackend for SyntheticMuscle {
         let k = self.model.solid.knots();
         BackendInfo {
             name: format!("{} (synthetic)", self.model.name),
-            format_version: crate::model::FORMAT_VERSION.to_string(),
+            format_version: crate::io::model::FORMAT_VERSION.to_string(),
             source: self.source.clone(),
             knots: [
                 k[0].knots().to_vec(),
