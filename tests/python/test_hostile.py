@@ -521,6 +521,38 @@ def test_forged_datafrag_claiming_gigabytes_is_refused(hostile):
     wait_until(lambda: "dropping a fragmented sample" in p.log()[log0:], 10, "the oversize sample refused", proc=p)
 
 
+def test_forged_writer_guids_leave_nothing_behind(hostile):
+    """20 000 datagrams, each from a new forged GUID prefix with fragment 1 of a sample under
+    the cap: RustDDS kept a fragment assembler and a route observation per writer or prefix
+    for good (+14 MB after 5 000, +17 MB after 20 000, about 0.85-3 kB apiece); the patched
+    copy keeps at most 64 assemblers and 1 024 observed prefixes per participant."""
+    import socket
+
+    from conftest import DOMAIN_ID
+
+    p, state, dg, pubs, params = hostile
+    time.sleep(1.0)
+    rss0 = rss_kb(p.pid)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    samples = []
+    try:
+        sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+        port = 7400 + 250 * DOMAIN_ID  # SPDP multicast port (RTPS 2.3 sec. 9.6.1.1)
+        for n in range(1, 20_001):
+            sock.sendto(rtps_datafrag(60_000, 1), ("239.255.0.1", port))  # under the 64 KiB cap
+            if n % 5_000 == 0:
+                time.sleep(0.3)
+                samples.append(rss_kb(p.pid))
+    finally:
+        sock.close()
+    time.sleep(3.0)  # the malloc trimmer runs every 2 s
+    rss1 = rss_kb(p.pid)
+    r = rate(state, 0.5)
+    figures(row="forged_writer_guids", rss0_kb=rss0, rss_during_kb=samples, rss_after_kb=rss1, rate_hz=r)
+    assert p.alive() and r > 500
+    assert rss1 <= rss0 * 1.10, f"RSS {rss0} -> {samples} -> {rss1} kB after 20 000 forged writer GUIDs"
+
+
 def test_name_collision_warned_and_refused(node_proc, rclpy_node):
     from diagnostic_msgs.msg import DiagnosticArray
 
