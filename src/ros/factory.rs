@@ -140,18 +140,8 @@ pub fn load_backend(spec: &BackendSpec) -> Result<Box<dyn MuscleBackend>, Backen
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ros::error_chain;
     use std::error::Error as _;
-
-    fn chain(e: &dyn std::error::Error) -> String {
-        let mut s = e.to_string();
-        let mut cur = e.source();
-        while let Some(c) = cur {
-            s.push_str(": ");
-            s.push_str(&c.to_string());
-            cur = c.source();
-        }
-        s
-    }
 
     #[test]
     fn missing_model_file_names_the_file_and_keeps_the_os_error() {
@@ -204,7 +194,7 @@ mod tests {
         assert!(e.to_string().contains("mech.yaml"));
         let c = e.source().unwrap().downcast_ref::<ConfigError>().unwrap();
         assert_eq!(c.field, "dt");
-        assert!(chain(&e).contains("`dt`"), "{}", chain(&e));
+        assert!(error_chain(&e).contains("`dt`"), "{}", error_chain(&e));
         let missing = load_backend(&BackendSpec {
             config: Some(dir.path().join("none.yaml")),
             ..Default::default()
@@ -227,6 +217,6 @@ mod tests {
             source: Box::new(inner),
         };
         assert_eq!(e.to_string(), "muscle 'soleus'");
-        assert!(chain(&e).starts_with("muscle 'soleus': model file x.yaml: "));
+        assert!(error_chain(&e).starts_with("muscle 'soleus': model file x.yaml: "));
     }
 }

@@ -212,6 +212,7 @@ impl MuscleBackend for RealMuscle {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ros::error_chain;
 
     #[test]
     fn offline_model_info_is_the_nodes() {
@@ -252,20 +253,9 @@ mod tests {
         MuscleModel::new("block", "posterior", solid)
     }
 
-    fn chain(e: &dyn std::error::Error) -> String {
-        let mut s = e.to_string();
-        let mut cur = e.source();
-        while let Some(c) = cur {
-            s.push_str(": ");
-            s.push_str(&c.to_string());
-            cur = c.source();
-        }
-        s
-    }
-
     fn muscle_error(model: MuscleModel) -> (BackendError, String) {
         let e = build(model, "test.yaml".into(), None).err().unwrap();
-        let c = chain(&e);
+        let c = error_chain(&e);
         (e, c)
     }
 

@@ -121,7 +121,11 @@ impl MuscleCore {
         }
         if let Err(e) = backend.set_group_excitations(&self.excitation) {
             self.stats.step_errors += 1;
-            log::warn!("{}: set excitation failed: {}", self.label, chain(&e));
+            log::warn!(
+                "{}: set excitation failed: {}",
+                self.label,
+                crate::ros::error_chain(&e)
+            );
         }
         if let Some(l) = self.kin.tick_step(now, dt) {
             backend.set_muscle_tendon_length(l);
@@ -143,7 +147,7 @@ impl MuscleCore {
     ) -> StepOutcome {
         if let Err(e) = result {
             self.stats.step_errors += 1;
-            let what = format!("step failed ({})", chain(&e));
+            let what = format!("step failed ({})", crate::ros::error_chain(&e));
             return self.fault(backend, step, s, policy, now, what);
         }
         if !state_is_finite(backend.state()) {
@@ -258,18 +262,6 @@ impl MuscleCore {
     }
 }
 
-/// An error and its sources, `: `-separated (as `anyhow` prints them with `{:#}`).
-pub(super) fn chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut cur = e.source();
-    while let Some(c) = cur {
-        s.push_str(": ");
-        s.push_str(&c.to_string());
-        cur = c.source();
-    }
-    s
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -282,7 +274,7 @@ mod tests {
             what: "positions",
         });
         assert_eq!(
-            chain(&e),
+            crate::ros::error_chain(&e),
             "mechanics step failed: step 4: non-finite positions; state rolled back to the previous step"
         );
     }
