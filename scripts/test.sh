@@ -38,6 +38,9 @@ if grep -E '^(ros2-client|rustdds|iceoryx2|mcap|plotters|smol|signal-hook|async-
 fi
 cargo test --release --no-default-features --lib
 
+log "error messages do not print their own source (scripts/check-error-sources.py)"
+python3 scripts/check-error-sources.py
+
 log "build once (release, all targets and tests)"
 cargo build --release --all-targets
 cargo test --release --no-run

@@ -31,9 +31,11 @@
 //! - The core: [`spline`] (basis, solid, fit, volume, the parameter cube's [`spline::Face`])
 //!   → [`architecture`] (fibre sets, CVSF, streamlines, measures) → [`mechanics`] (forces,
 //!   Hill fibres, integrator); [`model`] is one muscle solid with its anatomy labels, the
-//!   input of mechanics. The core parses text it is given (mechanics configs, fibre CSV) but
-//!   opens no file: `clippy.toml` disallows the `std::fs` calls, and the core modules deny
-//!   that lint, so `cargo clippy` fails on a file read there.
+//!   input of mechanics; [`errors`] is the one error convention of every layer (a message
+//!   says what and where, its `source()` says why, [`error_chain`] prints both).
+//!   The core parses text it is given (mechanics configs, fibre CSV) but opens no file:
+//!   `clippy.toml` disallows the `std::fs` calls, and the core modules deny that lint, so
+//!   `cargo clippy` fails on a file read there.
 //! - `cargo build --no-default-features --lib` builds the core alone (CI does, and runs its
 //!   unit tests): a core module that named an adapter, or an adapter dependency (ros2-client /
 //!   RustDDS, iceoryx2, mcap, plotters, smol, signal-hook, clap), would not compile.
@@ -47,6 +49,7 @@
 
 // the core
 pub mod architecture;
+pub mod errors;
 pub mod mechanics;
 pub mod model;
 pub mod spline;
@@ -70,3 +73,5 @@ pub mod ros;
 pub mod shm;
 #[cfg(feature = "validate")]
 pub mod validate;
+
+pub use errors::error_chain;

@@ -363,7 +363,8 @@ fn no_space_at_creation_leaves_nothing() {
     let dir = tmp.path().join("new");
     let limit = Arc::new(AtomicU64::new(4));
     let err = BagWriter::create_with_sink(&dir, |p| QuotaFile::open(p, limit)).unwrap_err();
-    let text = err.to_string();
+    // the message names the file, its source the OS error
+    let text = myolattice::error_chain(&err);
     assert!(
         text.contains("new_0.mcap") && text.contains("No space left on device"),
         "{text}"
@@ -377,14 +378,14 @@ fn unwritable_paths_are_clear_errors() {
     // A file in the way (ENOTDIR; chmod would not stop root).
     let file = tmp.path().join("file");
     std::fs::write(&file, "keep").unwrap();
-    let err = BagWriter::create(file.join("bag")).unwrap_err().to_string();
+    let err = myolattice::error_chain(&BagWriter::create(file.join("bag")).unwrap_err());
     assert!(
         err.contains(&file.display().to_string()) && err.contains("Not a directory"),
         "{err}"
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep");
     // The file itself as the bag folder.
-    let err = BagWriter::create(&file).unwrap_err().to_string();
+    let err = myolattice::error_chain(&BagWriter::create(&file).unwrap_err());
     assert!(
         err.starts_with(&file.display().to_string()) && err.contains("Not a directory"),
         "{err}"

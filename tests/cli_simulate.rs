@@ -44,6 +44,49 @@ fn run_bounded(args: &[&dyn AsRef<std::ffi::OsStr>], limit: Duration) -> Output 
     }
 }
 
+/// Like [`run_bounded`], and also the CPU time (user + system) the child itself used, from
+/// its own `wait4` rusage: unlike wall time it does not grow when other processes share the
+/// cores, and unlike the parent's children totals it counts no other test's child.
+// wait4 reaps the child (the lint sees no Child::wait on that path)
+#[allow(clippy::zombie_processes)]
+fn run_bounded_cpu(args: &[&dyn AsRef<std::ffi::OsStr>], limit: Duration) -> (Output, Duration) {
+    use std::io::Read;
+    use std::os::unix::process::ExitStatusExt;
+    let mut child = Command::new(BIN)
+        .args(args.iter().map(|a| a.as_ref()))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn myolattice");
+    let pid = child.id() as libc::pid_t;
+    let start = Instant::now();
+    loop {
+        let mut status = 0;
+        // SAFETY: plain syscall on our own child; rusage is written by the kernel.
+        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+        let r = unsafe { libc::wait4(pid, &mut status, libc::WNOHANG, &mut usage) };
+        if r == pid {
+            let tv = |t: libc::timeval| Duration::new(t.tv_sec as u64, t.tv_usec as u32 * 1000);
+            let cpu = tv(usage.ru_utime) + tv(usage.ru_stime);
+            let (mut stdout, mut stderr) = (Vec::new(), Vec::new());
+            child.stdout.take().unwrap().read_to_end(&mut stdout).unwrap();
+            child.stderr.take().unwrap().read_to_end(&mut stderr).unwrap();
+            let status = std::process::ExitStatus::from_raw(status);
+            return (Output { status, stdout, stderr }, cpu);
+        }
+        assert!(r == 0, "wait4 failed: {}", std::io::Error::last_os_error());
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!(
+                "myolattice {:?} did not finish within {limit:?}",
+                args.iter().map(|a| a.as_ref()).collect::<Vec<_>>()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
@@ -649,13 +692,20 @@ fn hostile_inputs_are_refused_quickly_naming_the_limit() {
             .iter()
             .map(|x| x as &dyn AsRef<std::ffi::OsStr>)
             .collect();
-        let o = run_bounded(&a, Duration::from_secs(20));
+        let (o, cpu) = run_bounded_cpu(&a, Duration::from_secs(20));
         let ms = t0.elapsed().as_millis();
+        let cpu_ms = cpu.as_millis();
         let err = text(&o.stderr);
-        eprintln!("FIGURES {args:?}: exit {:?}, {ms} ms", o.status.code());
+        eprintln!(
+            "FIGURES {args:?}: exit {:?}, {ms} ms wall, {cpu_ms} ms CPU",
+            o.status.code()
+        );
         assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
         assert!(err.contains(want), "{args:?}: wanted '{want}' in: {err}");
-        assert!(ms < 2000, "{args:?} took {ms} ms to refuse");
+        // Refused before the work: a few ms of CPU, at most about half a second for the 30³
+        // JSON model, whose parse comes before its lattice check (CPU time, not wall time:
+        // the suite shares two cores with other tests, and wall time is what they take).
+        assert!(cpu_ms < 1000, "{args:?} used {cpu_ms} ms of CPU to refuse");
     }
 }
 

@@ -1,5 +1,6 @@
-//! The node's per-step path allocates nothing after warm-up (counting global allocator), but
-//! on the steps that save the muscle's good state (every `SAVE_EVERY_STEPS`):
+//! The node's per-step path allocates nothing after warm-up (counting global allocator),
+//! including the steps that save the muscle's good state (every `SAVE_EVERY_STEPS`) and the
+//! return to it after a fault:
 //! excitations in, the real muscle's step, the fault policy's bookkeeping, the joint torques,
 //! the reused output messages and the counters, at the default 1 kHz state rate with every
 //! topic due. (The DDS write itself copies each message: ros2-client's `publish` takes it by
@@ -83,10 +84,11 @@ fn per_step_path_allocates_nothing() {
         others, 0,
         "{others} allocations in the 248 node steps that do not save the good state"
     );
-    // The two saves copy the whole Muscle (RealMuscle::save_good → Muscle::clone_from, the
-    // derived one, which clones every buffer anew): not yet allocation-free, see the report of
-    // issue 18 (it needs a buffer-reusing copy in the mechanics).
-    eprintln!("{on_saves} allocations in the 2 good-state saves");
+    // the saves refill a checkpoint made at start-up (Muscle::save_checkpoint)
+    assert_eq!(
+        on_saves, 0,
+        "{on_saves} allocations in the 2 good-state saves"
+    );
     assert_eq!(core.messages.state.step, 400);
     assert_eq!(
         core.messages.fibres.activation.len(),
@@ -95,4 +97,22 @@ fn per_step_path_allocates_nothing() {
     assert_eq!(core.messages.torques.effort.len(), core.joint_names().len());
     assert_eq!(core.stats.published.muscle_state, 400);
     assert_eq!(core.stats.step_errors, 0);
+
+    // Going back to the good state (what the fault policy does) allocates nothing either, and
+    // lands on the state saved at step 400.
+    let saved = b.state().clone();
+    for _ in 0..7 {
+        b.step().unwrap();
+    }
+    assert!(b.state().time > saved.time);
+    ALLOCS.store(0, Ordering::Relaxed);
+    COUNTING.store(true, Ordering::Relaxed);
+    let restored = b.restore_good();
+    COUNTING.store(false, Ordering::Relaxed);
+    let n = ALLOCS.load(Ordering::Relaxed);
+    assert!(restored);
+    assert_eq!(n, 0, "{n} allocations going back to the good state");
+    assert_eq!(b.state().time, saved.time);
+    assert_eq!(b.state().force, saved.force);
+    assert_eq!(b.state().fibres, saved.fibres);
 }

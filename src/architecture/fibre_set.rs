@@ -67,7 +67,7 @@ impl std::str::FromStr for LengthUnit {
 #[derive(Debug, thiserror::Error)]
 pub enum FibreSetError {
     /// The file could not be opened or read.
-    #[error("{file}: cannot read: {source}")]
+    #[error("{file}: cannot read")]
     Io {
         /// File name.
         file: String,

@@ -35,7 +35,7 @@ pub enum ArchitectureFitError {
     #[error(transparent)]
     Cvsf(#[from] CvsfError),
     /// The collocation solve failed.
-    #[error("fit: {0}")]
+    #[error("fit")]
     Fit(#[from] FitError),
     /// The CVSF folds; the diagnosis names the data around the fold.
     #[error("{0}")]
@@ -59,7 +59,7 @@ pub enum ArchitectureFitError {
         advice: String,
     },
     /// Bad lattice size or degree.
-    #[error("fit: lattice {size:?} with degrees {degrees:?}: {source}")]
+    #[error("fit: lattice {size:?} with degrees {degrees:?}")]
     Lattice {
         /// Requested size.
         size: [usize; 3],

@@ -37,7 +37,7 @@ pub use writer::{BagSink, BagSummary, BagWriter, TopicId, CHUNK_SIZE, RESERVE_FI
 pub enum BagError {
     /// A file could not be read or written (e.g. no space left on device,
     /// permission denied, read-only file system).
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// The file or folder.
         path: PathBuf,
@@ -74,7 +74,7 @@ pub enum BagError {
         /// Latest log time kept (ns; 0 without messages).
         kept_until_ns: u64,
         /// Why the bag could not be closed after the failure, if it could not.
-        close_error: Option<String>,
+        close_error: Option<Box<CloseError>>,
     },
     /// An earlier write failed; the bag accepts no more messages (it was
     /// closed when that write failed, see [`BagError::WriteFailed`]).
@@ -179,7 +179,7 @@ fn write_failed_text(
     kept: &u64,
     lost: &u64,
     kept_until_ns: &u64,
-    close_error: &Option<String>,
+    close_error: &Option<Box<CloseError>>,
 ) -> String {
     let head = format!(
         "bag {}: writing {} failed: {error}",
@@ -194,7 +194,92 @@ fn write_failed_text(
             "{head}; the bag was closed with the {kept} messages written before (log times up to {:.6} s); {lost} later messages were not saved",
             *kept_until_ns as f64 * 1e-9
         ),
-        Some(e) => format!("{head}; closing the bag after it failed too: {e}"),
+        Some(e) => format!(
+            "{head}; closing the bag after it failed too: {}{}",
+            crate::error_chain(e.as_ref()),
+            e.hint(*kept)
+        ),
+    }
+}
+
+/// Why a bag could not be closed after a failed write (the `close_error` of
+/// [`BagError::WriteFailed`]). The messages say what failed; `source()` holds the OS error.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::CloseError;
+/// let e = CloseError::Truncate {
+///     file: "run/run_0.mcap".into(),
+///     end: 4096,
+///     source: std::io::Error::new(std::io::ErrorKind::Other, "Input/output error"),
+/// };
+/// let text = myolattice::error_chain(&e);
+/// assert!(text.contains("run/run_0.mcap") && text.ends_with("Input/output error"), "{text}");
+/// // how to get the kept messages back
+/// assert!(e.hint(12).contains("mcap recover run/run_0.mcap") && e.hint(12).contains("first 12"));
+/// ```
+#[derive(Debug, thiserror::Error)]
+pub enum CloseError {
+    /// The MCAP file had been closed already.
+    #[error("the file was already closed")]
+    AlreadyClosed,
+    /// Cutting the MCAP file back to its last complete chunk failed.
+    #[error("cutting {} back to its last complete chunk ({end} bytes) failed", .file.display())]
+    Truncate {
+        /// The MCAP file.
+        file: PathBuf,
+        /// The end of its last complete chunk (bytes).
+        end: u64,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Writing the summary failed, and cutting the file back to write a bare footer failed too.
+    #[error("writing the footer of {} failed ({summary_error}), and cutting it back again too", .file.display())]
+    CutAgain {
+        /// The MCAP file.
+        file: PathBuf,
+        /// Why the summary could not be written.
+        summary_error: std::io::Error,
+        /// Why the second cut failed.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Writing the bare footer (after the summary failed) failed.
+    #[error("writing the footer of {} failed", .file.display())]
+    Footer {
+        /// The MCAP file.
+        file: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The MCAP file is closed, but its `metadata.yaml` could not be written.
+    #[error("{} is closed with the messages kept, but writing its metadata.yaml failed", .file.display())]
+    Metadata {
+        /// The MCAP file.
+        file: PathBuf,
+        /// The write's error (names `metadata.yaml`).
+        #[source]
+        source: Box<BagError>,
+    },
+}
+
+impl CloseError {
+    /// What the user can do to get the `kept` messages back (empty if nothing can).
+    pub fn hint(&self, kept: u64) -> String {
+        match self {
+            CloseError::AlreadyClosed => String::new(),
+            CloseError::Truncate { file, .. }
+            | CloseError::CutAgain { file, .. }
+            | CloseError::Footer { file, .. } => format!(
+                "; `mcap recover {}` may restore the first {kept} messages",
+                file.display()
+            ),
+            CloseError::Metadata { .. } => {
+                "; `ros2 bag reindex` rebuilds metadata.yaml".to_string()
+            }
+        }
     }
 }
 

@@ -22,7 +22,7 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use super::qos::Qos;
-use super::BagError;
+use super::{BagError, CloseError};
 use crate::interfaces::{cdr_payload_header, MsgDef, RosMessage};
 
 /// Size (bytes of records) at which a chunk is written to the file: a crash or
@@ -656,7 +656,7 @@ impl<S: BagSink> BagWriter<S> {
         self.start_ns = self.committed.start_ns;
         self.end_ns = self.committed.end_ns;
         self.chunks = self.committed.chunks;
-        let close_error = self.recover().err();
+        let close_error = self.recover().err().map(Box::new);
         let err = BagError::WriteFailed {
             dir: self.dir.clone(),
             file,
@@ -672,49 +672,58 @@ impl<S: BagSink> BagWriter<S> {
 
     /// Cut the MCAP file back to the last complete chunk and close it there;
     /// then write metadata.yaml. Frees the reserve first.
-    fn recover(&mut self) -> Result<(), String> {
+    fn recover(&mut self) -> Result<(), CloseError> {
         self.release_reserve();
         let Some(writer) = self.writer.take() else {
-            return Err("the file was already closed".into());
+            return Err(CloseError::AlreadyClosed);
         };
         // into_inner hands back the sink without writing anything more.
         let mut sink = writer.into_inner().inner;
         let end = self.committed.pos;
-        let file = self.mcap_path.display().to_string();
-        let hint = format!(
-            "`mcap recover {file}` may restore the first {} messages",
-            self.count
-        );
-        sink.set_len(end).map_err(|e| {
-            format!(
-                "cutting {file} back to its last complete chunk ({end} bytes) failed: {e}; {hint}"
-            )
+        let file = self.mcap_path.clone();
+        sink.set_len(end).map_err(|source| CloseError::Truncate {
+            file: file.clone(),
+            end,
+            source,
         })?;
         let chunks = match scan_chunks(&mut sink, end) {
             Ok(c) => c,
             Err(e) => {
                 // The error says the bag was closed; this detail is for debugging.
                 log::debug!(
-                    "{file}: indexing the chunks kept failed ({e}); the summary has no chunk index"
+                    "{}: indexing the chunks kept failed ({e}); the summary has no chunk index",
+                    file.display()
                 );
                 Vec::new()
             }
         };
-        if let Err(e) = write_tail(&mut sink, end, &self.closing_records(end, &chunks, true)) {
+        if let Err(summary_error) =
+            write_tail(&mut sink, end, &self.closing_records(end, &chunks, true))
+        {
             // The smallest valid ending: data end and a footer without summary.
-            log::debug!("{file}: writing the summary after a failed write failed ({e}); writing a footer only");
-            sink.set_len(end).map_err(|e2| {
-                format!("writing the footer of {file} failed ({e}), and cutting it back again too: {e2}; {hint}")
-            })?;
-            write_tail(&mut sink, end, &self.closing_records(end, &[], false))
-                .map_err(|e| format!("writing the footer of {file} failed: {e}; {hint}"))?;
+            log::debug!(
+                "{}: writing the summary after a failed write failed ({summary_error}); writing a footer only",
+                file.display()
+            );
+            if let Err(source) = sink.set_len(end) {
+                return Err(CloseError::CutAgain {
+                    file,
+                    summary_error,
+                    source,
+                });
+            }
+            write_tail(&mut sink, end, &self.closing_records(end, &[], false)).map_err(
+                |source| CloseError::Footer {
+                    file: file.clone(),
+                    source,
+                },
+            )?;
         }
-        self.write_metadata_yaml().map_err(|e| {
-            format!(
-                "writing {e}; {file} itself is closed and holds the {} messages (`ros2 bag reindex` rebuilds metadata.yaml)",
-                self.count
-            )
-        })
+        self.write_metadata_yaml()
+            .map_err(|e| CloseError::Metadata {
+                file,
+                source: Box::new(e),
+            })
     }
 
     /// The records that end the file after its data at `end`: with `full`, the
@@ -1003,7 +1012,7 @@ impl<S: BagSink> Drop for BagWriter<S> {
     fn drop(&mut self) {
         if self.writer.is_some() && self.failed.is_none() {
             if let Err(e) = self.close() {
-                log::error!("closing bag {}: {e}", self.dir.display());
+                log::error!("closing bag {}: {}", self.dir.display(), crate::error_chain(&e));
             }
         }
     }

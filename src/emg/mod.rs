@@ -38,7 +38,7 @@ pub enum EmgError {
         message: String,
     },
     /// Reading an EMG CSV file failed.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// The file.
         path: PathBuf,

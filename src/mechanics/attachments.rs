@@ -245,6 +245,17 @@ impl Attachments {
         self.offset = 0.0;
     }
 
+    /// The drive's state: the length set from outside, and the current length change.
+    pub(crate) fn drive_state(&self) -> (Option<f64>, f64) {
+        (self.length_override, self.offset)
+    }
+
+    /// Puts back a state from [`Attachments::drive_state`].
+    pub(crate) fn set_drive_state(&mut self, (length_override, offset): (Option<f64>, f64)) {
+        self.length_override = length_override;
+        self.offset = offset;
+    }
+
     /// Prescribes the muscle–tendon length (m) from now on.
     pub(crate) fn set_length(&mut self, length: f64) {
         self.length_override = Some(length);

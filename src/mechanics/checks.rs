@@ -156,3 +156,49 @@ fn first_inverted_cell(size: [usize; 3], x: &[V3]) -> Option<[usize; 3]> {
     }
     None
 }
+
+/// A muscle's dynamic state, kept to go back to later (the node's "last good state"):
+/// positions, velocities, excitations, activations, time, step count and the insertion drive.
+/// Everything else a [`Muscle`](super::Muscle) holds is either fixed at construction or
+/// recomputed from these, so restoring one gives the same state, bit for bit, as when it was
+/// saved.
+///
+/// Saving into an existing checkpoint of the same muscle copies into its buffers and
+/// allocates nothing, so a real-time loop can keep one.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{MechanicsConfig, Muscle};
+/// use myolattice::model::MuscleModel;
+/// use myolattice::spline::BSplineSolid;
+/// use nalgebra::Vector3;
+/// let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.02, 0.04, 0.08));
+/// let mut m = Muscle::new(&MuscleModel::new("block", "posterior", solid), &MechanicsConfig::default()).unwrap();
+/// m.set_excitation(1.0);
+/// for _ in 0..5 { m.step().unwrap(); }
+/// let mut good = m.checkpoint();
+/// let then = m.state().clone();
+/// for _ in 0..5 { m.step().unwrap(); }
+/// assert_ne!(m.state().time, then.time);
+/// m.restore_checkpoint(&good).unwrap();
+/// assert_eq!(m.state().time, then.time);
+/// assert_eq!(m.state().force, then.force);
+/// m.save_checkpoint(&mut good).unwrap(); // reuses its buffers
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoint {
+    pub(crate) x: Vec<V3>,
+    pub(crate) v: Vec<V3>,
+    pub(crate) excitation: Vec<f64>,
+    pub(crate) activation: Vec<f64>,
+    pub(crate) time: f64,
+    pub(crate) steps: u64,
+    pub(crate) drive: (Option<f64>, f64),
+}
+
+impl Checkpoint {
+    /// Points, excitation groups and fibres it holds (to match it with a muscle).
+    pub fn shape(&self) -> [usize; 3] {
+        [self.x.len(), self.excitation.len(), self.activation.len()]
+    }
+}

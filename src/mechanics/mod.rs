@@ -32,6 +32,7 @@ pub mod muscle;
 pub mod state;
 
 pub use activation::*;
+pub use checks::Checkpoint;
 pub use config::*;
 pub use ensemble::*;
 pub use hill::*;

@@ -39,7 +39,7 @@ pub use super::checks::StepError;
 
 use super::activation::ActivationDynamics;
 use super::attachments::{self, Attachments};
-use super::checks::{self, Snapshot};
+use super::checks::{self, Checkpoint, Snapshot};
 use super::config::{ConfigError, MechanicsConfig};
 use super::elements::cells::LatticeCells;
 use super::elements::fibres::Fibres;
@@ -116,6 +116,14 @@ pub enum MechanicsError {
         system: &'static str,
         /// The free point whose pivot failed.
         row: usize,
+    },
+    /// A checkpoint of another muscle: its shape differs.
+    #[error("checkpoint of {got:?} (points, groups, fibres) does not fit this muscle's {expected:?}")]
+    CheckpointShape {
+        /// This muscle's points, excitation groups and fibres.
+        expected: [usize; 3],
+        /// The checkpoint's.
+        got: [usize; 3],
     },
     /// Wrong number of group excitations.
     #[error("expected {expected} excitation values (one per group: {names}), got {got}")]
@@ -289,6 +297,74 @@ impl Muscle {
         self.update_base_forces();
         self.combine_forces();
         self.fill_state();
+    }
+
+    /// The dynamic state now, to go back to with [`Muscle::restore_checkpoint`] (allocates the
+    /// checkpoint; [`Muscle::save_checkpoint`] refills one without allocating).
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            x: self.x.clone(),
+            v: self.v.clone(),
+            excitation: self.excitation.clone(),
+            activation: self.activation.clone(),
+            time: self.time,
+            steps: self.steps,
+            drive: self.attachments.drive_state(),
+        }
+    }
+
+    fn checkpoint_shape(&self) -> [usize; 3] {
+        [self.x.len(), self.excitation.len(), self.activation.len()]
+    }
+
+    /// Copies the dynamic state into `into`, a checkpoint of this muscle; allocates nothing.
+    ///
+    /// # Failures
+    /// [`MechanicsError::CheckpointShape`] if `into` belongs to a muscle of another shape;
+    /// `into` is unchanged then.
+    pub fn save_checkpoint(&self, into: &mut Checkpoint) -> Result<(), MechanicsError> {
+        if into.shape() != self.checkpoint_shape() {
+            return Err(MechanicsError::CheckpointShape {
+                expected: self.checkpoint_shape(),
+                got: into.shape(),
+            });
+        }
+        into.x.copy_from_slice(&self.x);
+        into.v.copy_from_slice(&self.v);
+        into.excitation.copy_from_slice(&self.excitation);
+        into.activation.copy_from_slice(&self.activation);
+        into.time = self.time;
+        into.steps = self.steps;
+        into.drive = self.attachments.drive_state();
+        Ok(())
+    }
+
+    /// Goes back to `from`, a checkpoint of this muscle: the state is then the one it was
+    /// saved with, bit for bit (everything else is recomputed from it). Allocates nothing.
+    ///
+    /// # Failures
+    /// [`MechanicsError::CheckpointShape`] if `from` belongs to a muscle of another shape; the
+    /// muscle is unchanged then.
+    pub fn restore_checkpoint(&mut self, from: &Checkpoint) -> Result<(), MechanicsError> {
+        if from.shape() != self.checkpoint_shape() {
+            return Err(MechanicsError::CheckpointShape {
+                expected: self.checkpoint_shape(),
+                got: from.shape(),
+            });
+        }
+        self.x.copy_from_slice(&from.x);
+        self.v.copy_from_slice(&from.v);
+        self.excitation.copy_from_slice(&from.excitation);
+        self.activation.copy_from_slice(&from.activation);
+        self.time = from.time;
+        self.steps = from.steps;
+        self.attachments.set_drive_state(from.drive);
+        self.update_geometry();
+        self.update_fibre_forces();
+        self.update_base_forces();
+        self.combine_forces();
+        self.fill_state();
+        Ok(())
     }
 
     /// Time step (s).

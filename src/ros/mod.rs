@@ -37,22 +37,5 @@ pub use node::{run, NodeError, NodeRunOptions};
 pub use real::model_info_of;
 pub use synthetic::SyntheticMuscle;
 
-/// An error and its sources, `: `-separated (as `anyhow` prints them with `{:#}`): what the
-/// node logs for a failed step, and what its tests compare.
-///
-/// # Examples
-/// ```
-/// use myolattice::ros::error_chain;
-/// let e = std::io::Error::new(std::io::ErrorKind::Other, "disk full");
-/// assert_eq!(error_chain(&e), "disk full");
-/// ```
-pub fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut cur = e.source();
-    while let Some(c) = cur {
-        s.push_str(": ");
-        s.push_str(&c.to_string());
-        cur = c.source();
-    }
-    s
-}
+/// The crate's error printer ([`crate::error_chain`]), where the node's code has always found it.
+pub use crate::errors::error_chain;

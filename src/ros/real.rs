@@ -7,7 +7,7 @@ use super::backend::{BackendInfo, BackendStepError, MuscleBackend};
 use super::factory::BackendError;
 use crate::interfaces::myolattice::ModelInfo;
 use crate::mechanics::{
-    JointCoupling, MechanicsConfig, Muscle, MuscleState, Stepper, StepperError,
+    Checkpoint, JointCoupling, MechanicsConfig, Muscle, MuscleState, Stepper, StepperError,
 };
 use crate::model::MuscleModel;
 use nalgebra::Vector3;
@@ -17,8 +17,11 @@ use std::path::Path;
 pub struct RealMuscle {
     muscle: Muscle,
     info: BackendInfo,
-    /// The last saved good state (see [`MuscleBackend::save_good`]).
-    saved: Option<Box<Muscle>>,
+    /// The last saved good state (see [`MuscleBackend::save_good`]), in buffers made at
+    /// start-up so that saving it allocates nothing.
+    saved: Checkpoint,
+    /// Whether `saved` holds a state yet.
+    has_saved: bool,
 }
 
 /// Builds the real muscle from a model and an optional mechanics config file (YAML).
@@ -48,10 +51,12 @@ pub(crate) fn build(
         source: e,
     })?;
     let info = backend_info(&model, &muscle, source);
+    let saved = muscle.checkpoint();
     Ok(RealMuscle {
         muscle,
         info,
-        saved: None,
+        saved,
+        has_saved: false,
     })
 }
 
@@ -193,19 +198,11 @@ impl MuscleBackend for RealMuscle {
         Some(self.muscle.model())
     }
     fn save_good(&mut self) {
-        match &mut self.saved {
-            Some(s) => (**s).clone_from(&self.muscle),
-            None => self.saved = Some(Box::new(self.muscle.clone())),
-        }
+        // the checkpoint was made from this muscle, so its shape always fits
+        self.has_saved = self.muscle.save_checkpoint(&mut self.saved).is_ok();
     }
     fn restore_good(&mut self) -> bool {
-        match &self.saved {
-            Some(s) => {
-                self.muscle.clone_from(s);
-                true
-            }
-            None => false,
-        }
+        self.has_saved && self.muscle.restore_checkpoint(&self.saved).is_ok()
     }
 }
 

@@ -84,7 +84,7 @@ pub use joint_input::{
     JOINT_MAX_PUBLISHERS, JOINT_NAME_BYTES, MAX_SHM_JOINTS,
 };
 pub use publisher::ShmPublisher;
-pub use subscriber::{ShmFrame, ShmSubscriber};
+pub use subscriber::{FrameFault, ShmFrame, ShmSubscriber};
 
 /// Errors of the shared-memory adapter.
 #[derive(Debug, thiserror::Error)]
@@ -192,8 +192,8 @@ pub enum ShmError {
     BadFrame {
         /// Sequence number found in the header.
         sequence: u64,
-        /// What is wrong.
-        reason: String,
+        /// What is wrong (printed in the message, not a `source()`).
+        reason: FrameFault,
     },
     /// The publisher's layout (sizes or model) changed since the previous frame.
     /// The subscriber adopts the new layout; the frame is returned by the next

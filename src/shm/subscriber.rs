@@ -9,7 +9,7 @@ use iceoryx2::sample::Sample;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use nalgebra::Vector3;
 
-use super::frame::{as_fibres, as_points, check_header, ShmFrameHeader, ShmLayout};
+use super::frame::{as_fibres, as_points, check_header, FrameError, ShmFrameHeader, ShmLayout};
 use super::frame::{ShmPoint, ShmWord};
 use super::{ShmConfig, ShmError};
 use crate::mechanics::{FibreState, MuscleState};
@@ -132,7 +132,38 @@ pub struct ShmSubscriber {
 }
 
 /// Why a frame's contents are refused (`None`: every number finite).
-fn non_finite(header: &ShmFrameHeader, payload: &[ShmWord]) -> Option<String> {
+/// What is wrong with a received frame ([`ShmError::BadFrame`]).
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{FrameError, FrameFault};
+/// let f = FrameFault::Header(FrameError::Magic { found: 1 });
+/// assert!(f.to_string().starts_with("header.magic is 0x00000001"), "{f}");
+/// let f = FrameFault::ModelMismatch { frame: ([4, 4, 5], [3, 3, 3], 8), model: ([6, 6, 10], [3, 3, 3], 60) };
+/// assert!(f.to_string().contains("model_info says [6, 6, 10]"), "{f}");
+/// ```
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FrameFault {
+    /// The header is inconsistent (magic, version, sizes).
+    #[error(transparent)]
+    Header(FrameError),
+    /// A header number (time, force, energies, torques) is NaN or infinite.
+    #[error("non-finite number in the header")]
+    NonFiniteHeader,
+    /// A payload word (point or fibre value) is NaN or infinite.
+    #[error("non-finite payload word {0}")]
+    NonFinitePayload(usize),
+    /// The frame's lattice and fibres are not the model's.
+    #[error("lattice {:?}, degrees {:?}, {} fibres; model_info says {:?}, {:?}, {} fibres", .frame.0, .frame.1, .frame.2, .model.0, .model.1, .model.2)]
+    ModelMismatch {
+        /// The frame's (lattice size, degrees, fibre count).
+        frame: ([u32; 3], [u32; 3], u32),
+        /// The model's.
+        model: ([u32; 3], [u32; 3], u32),
+    },
+}
+
+fn non_finite(header: &ShmFrameHeader, payload: &[ShmWord]) -> Option<FrameFault> {
     let h = header;
     let n = (h.joint_torque_count as usize).min(h.joint_torques.len());
     let scalars = [
@@ -150,13 +181,13 @@ fn non_finite(header: &ShmFrameHeader, payload: &[ShmWord]) -> Option<String> {
         .chain(&h.joint_torques[..n])
         .all(|x| x.is_finite())
     {
-        return Some("non-finite number in the header".into());
+        return Some(FrameFault::NonFiniteHeader);
     }
     let len = (h.payload_len as usize).min(payload.len());
     payload[..len]
         .iter()
         .position(|w| !w.0.is_finite())
-        .map(|i| format!("non-finite payload word {i}"))
+        .map(FrameFault::NonFinitePayload)
 }
 
 impl core::fmt::Debug for ShmSubscriber {
@@ -332,17 +363,17 @@ impl ShmSubscriber {
         };
         let header = sample.user_header();
         let checked = check_header(header, sample.payload().len())
-            .map_err(|e| e.to_string())
+            .map_err(FrameFault::Header)
             .and_then(|layout| {
             if let Some(why) = non_finite(header, sample.payload()) {
                 return Err(why);
             }
             match self.model_shape {
-                Some(shape) if shape != (layout.lattice_size, layout.degrees, layout.n_fibres) => {
-                    Err(format!(
-                        "lattice {:?}, degrees {:?}, {} fibres; model_info says {:?}, {:?}, {} fibres",
-                        layout.lattice_size, layout.degrees, layout.n_fibres, shape.0, shape.1, shape.2
-                    ))
+                Some(model) if model != (layout.lattice_size, layout.degrees, layout.n_fibres) => {
+                    Err(FrameFault::ModelMismatch {
+                        frame: (layout.lattice_size, layout.degrees, layout.n_fibres),
+                        model,
+                    })
                 }
                 _ => Ok(layout),
             }
@@ -413,10 +444,10 @@ mod tests {
         let mut p = [ShmWord(0.0), ShmWord(1.0), ShmWord(2.0), ShmWord(f64::NAN)];
         assert_eq!(non_finite(&h, &p), None, "word 3 is beyond payload_len");
         p[1].0 = f64::INFINITY;
-        assert!(non_finite(&h, &p).unwrap().contains("word 1"));
+        assert_eq!(non_finite(&h, &p), Some(FrameFault::NonFinitePayload(1)));
         p[1].0 = 1.0;
         h.force[2] = f64::NAN;
-        assert!(non_finite(&h, &p).unwrap().contains("header"));
+        assert_eq!(non_finite(&h, &p), Some(FrameFault::NonFiniteHeader));
         h.force[2] = 0.0;
         h.joint_torques[5] = f64::NAN;
         assert_eq!(

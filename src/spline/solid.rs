@@ -20,7 +20,7 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SolidError {
     /// A knot vector is invalid.
-    #[error("knot vector {axis}: {source}")]
+    #[error("knot vector {axis}")]
     Knots {
         /// `u`, `v` or `w`.
         axis: char,

@@ -50,7 +50,7 @@ pub enum ValidateError {
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
     /// A file could not be written.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// File.
         path: String,

@@ -19,7 +19,7 @@ use crate::spline::BSplineSolid;
 #[derive(Debug, Error)]
 pub enum ProtocolError {
     /// The muscle could not be built for the protocol.
-    #[error("{protocol}: cannot build the muscle: {source}")]
+    #[error("{protocol}: cannot build the muscle")]
     Build {
         /// Protocol name.
         protocol: String,
@@ -28,7 +28,7 @@ pub enum ProtocolError {
         source: MechanicsError,
     },
     /// A step failed (the mechanics rolled it back).
-    #[error("{protocol}: {source}")]
+    #[error("{protocol}")]
     Step {
         /// Protocol name.
         protocol: String,

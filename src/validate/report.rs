@@ -9,7 +9,7 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum ReportError {
     /// A file could not be written.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// File.
         path: String,
@@ -18,7 +18,7 @@ pub enum ReportError {
         source: std::io::Error,
     },
     /// The CSV writer failed.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Csv {
         /// File.
         path: String,

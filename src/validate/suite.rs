@@ -377,7 +377,7 @@ fn ok_points<T: Copy>(r: &[Result<T, ProtocolError>]) -> (Vec<T>, String) {
     for x in r {
         match x {
             Ok(p) => out.push(*p),
-            Err(e) => notes.push(e.to_string()),
+            Err(e) => notes.push(crate::error_chain(&e)),
         }
     }
     (out, notes.join("; "))
@@ -399,7 +399,7 @@ fn err_check(
     bound: Bound,
     e: &ProtocolError,
 ) -> Check {
-    Check::new(id, quantity, unit, None, reference, bound).incomplete(e.to_string())
+    Check::new(id, quantity, unit, None, reference, bound).incomplete(crate::error_chain(e))
 }
 
 fn missing_case(name: &str) -> String {
@@ -890,17 +890,17 @@ pub fn evaluate(m: &Measurements, os: &OpensimResult) -> Table {
     for r in &m.soleus_fl {
         match r {
             Ok(p) => vmax = vmax.max(p.max_volume_error),
-            Err(e) => vnote.push(e.to_string()),
+            Err(e) => vnote.push(crate::error_chain(&e)),
         }
     }
     match &m.staircase {
         Ok((_, v)) => vmax = vmax.max(*v),
-        Err(e) => vnote.push(e.to_string()),
+        Err(e) => vnote.push(crate::error_chain(&e)),
     }
     for r in [&m.rise_rigid, &m.rise_rigid_fine, &m.rise_tendon] {
         match r {
             Ok(x) => vmax = vmax.max(x.max_volume_error),
-            Err(e) => vnote.push(e.to_string()),
+            Err(e) => vnote.push(crate::error_chain(&e)),
         }
     }
     t.push(mark(
@@ -928,7 +928,7 @@ pub fn evaluate(m: &Measurements, os: &OpensimResult) -> Table {
     let rise = m.rise_rigid.as_ref().ok().and_then(|r| r.rise_time());
     let rise_fine = m.rise_rigid_fine.as_ref().ok().and_then(|r| r.rise_time());
     let note_of = |r: &Result<StepResponse, ProtocolError>| {
-        r.as_ref().err().map(|e| e.to_string()).unwrap_or_default()
+        r.as_ref().err().map(|e| crate::error_chain(e)).unwrap_or_default()
     };
     let rigid_note = note_of(&m.rise_rigid);
     let step_note = [rigid_note.clone(), note_of(&m.rise_rigid_fine)]

@@ -474,7 +474,7 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
                 myolattice::bag::RecorderConfig::default(),
                 &groups,
             )
-            .map_err(|e| anyhow::anyhow!("cannot create bag {}: {e}", dir.display()))?,
+            .map_err(|e| anyhow::anyhow!("cannot create bag {}: {}", dir.display(), myolattice::error_chain(&e)))?,
         ),
         None => None,
     };
@@ -487,7 +487,12 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
             .map_or_else(|| "bundled:soleus".to_string(), |p| p.display().to_string());
         let info = myolattice::ros::model_info_of(&model, &muscle, source, 1.0 / muscle.dt(), 0.0);
         r.record_model_info(&info)
-            .map_err(|e| anyhow::anyhow!("cannot write model_info to the bag: {e}"))?;
+            .map_err(|e| {
+                anyhow::anyhow!(
+                    "cannot write model_info to the bag: {}",
+                    myolattice::error_chain(&e)
+                )
+            })?;
     }
     let create = |name: &str| -> Result<Named> {
         let p = a.output.join(name);
@@ -722,7 +727,8 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
     }
     if let Some(e) = bag_failure {
         bail!(
-            "{e}; the other outputs up to t = {:.4} s were written to {}",
+            "{}; the other outputs up to t = {:.4} s were written to {}",
+            myolattice::error_chain(&e),
             s.time,
             a.output.display()
         );
@@ -736,7 +742,8 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
     }
     if let Some(e) = failure {
         bail!(
-            "simulation stopped: {e}; outputs up to t = {:.4} s were written to {}",
+            "simulation stopped: {}; outputs up to t = {:.4} s were written to {}",
+            myolattice::error_chain(&e),
             s.time,
             a.output.display()
         );

@@ -92,7 +92,7 @@ impl Loop {
                 Err(e) => {
                     self.stats.shm_joint_errors += 1;
                     if self.stats.shm_joint_errors < 5 {
-                        log::warn!("shared-memory joint state: {e}");
+                        log::warn!("shared-memory joint state: {}", crate::error_chain(&e));
                     }
                 }
             }

@@ -703,7 +703,11 @@ impl Loop {
                         if let Err(e) = shm.publish_with_torques(s.backend.state(), &core.torques) {
                             core.stats.shm_errors += 1;
                             if core.stats.shm_errors < 5 {
-                                log::warn!("{}: shared-memory publish failed: {e}", core.label);
+                                log::warn!(
+                                    "{}: shared-memory publish failed: {}",
+                                    core.label,
+                                    crate::error_chain(&e)
+                                );
                             }
                         }
                     }
