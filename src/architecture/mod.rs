@@ -23,6 +23,7 @@ mod fit;
 mod measure;
 mod quadrature;
 mod smoothing;
+pub mod parametric;
 pub mod soleus;
 pub mod synthetic;
 

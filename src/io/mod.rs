@@ -14,3 +14,4 @@
 pub mod fibres;
 pub mod files;
 pub mod model;
+pub mod spec;

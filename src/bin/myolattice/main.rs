@@ -7,6 +7,7 @@ mod curves;
 mod fit;
 mod kernel;
 mod limits;
+mod make;
 mod measure;
 mod node;
 mod simulate;
@@ -32,6 +33,8 @@ enum Command {
     Export(kernel::ExportArgs),
     /// Fit a B-spline solid to a digitized fibre set.
     Fit(fit::FitArgs),
+    /// Generate a parametric muscle (spec YAML): digitized fibres and the fitted models.
+    Make(make::MakeArgs),
     /// Measure fibre lengths and pennation angles of a model.
     Measure(measure::MeasureArgs),
     /// Simulate a contraction and write CSV outputs and plots.
@@ -63,6 +66,7 @@ fn main() -> std::process::ExitCode {
         Command::Volume(a) => kernel::run_volume(a),
         Command::Export(a) => kernel::run_export(a),
         Command::Fit(a) => fit::run(a),
+        Command::Make(a) => make::run(a),
         Command::Measure(a) => measure::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Curves(a) => curves::run(a),
