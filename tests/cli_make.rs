@@ -48,8 +48,8 @@ fn read_measure(dir: &Path) -> (Vec<Row>, serde_json::Value) {
             end_deg: f(6),
         });
     }
-    let summary = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
-        .unwrap();
+    let summary =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     (rows, summary)
 }
 
@@ -171,8 +171,12 @@ fn make_and_measure(kind: &str) {
         for (v, idx) in [(0.0, 0), (1.0, 1)] {
             let t = c.truth_at(v, 0.5).unwrap();
             let l = fibre_length(solid, v, w_model);
-            let a0 = pennation(solid, v, w_model, FibreEnd::Start).unwrap().to_degrees();
-            let a1 = pennation(solid, v, w_model, FibreEnd::End).unwrap().to_degrees();
+            let a0 = pennation(solid, v, w_model, FibreEnd::Start)
+                .unwrap()
+                .to_degrees();
+            let a1 = pennation(solid, v, w_model, FibreEnd::End)
+                .unwrap()
+                .to_degrees();
             let line = format!(
                 "{kind} {} at v = {v}, mid-width: length {:.3} vs {:.3} mm, U0 {a0:.3} vs {:.3}°, U1 {a1:.3} vs {:.3}°",
                 c.region,
@@ -196,7 +200,10 @@ fn make_and_measure(kind: &str) {
             lines.push(line);
         }
         // the attachments: the mechanics config written for this compartment builds a muscle
-        let mech = dir.path().join("mechanics").join(format!("{}.yaml", c.region));
+        let mech = dir
+            .path()
+            .join("mechanics")
+            .join(format!("{}.yaml", c.region));
         let text = std::fs::read_to_string(&mech).unwrap();
         let config = MechanicsConfig::from_yaml_str(&text, &mech.display().to_string()).unwrap();
         assert_eq!(config.insertion.tendon_edge, c.attachments.tendon_edge);
@@ -240,15 +247,31 @@ fn attachments_follow_the_spec() {
     // an origin on the superficial aponeurosis swaps the faces in the model file
     let text = std::fs::read_to_string(spec_path("unipennate"))
         .unwrap()
-        .replace("origin: {face: U0, v: [0.0, 0.5], w: [0.0, 1.0]}", "origin: {face: U1, w: [0.0, 0.25]}")
-        .replace("insertion: {tendon_edge: V1}", "insertion: {tendon_edge: W1}");
+        .replace(
+            "origin: {face: U0, v: [0.0, 0.5], w: [0.0, 1.0]}",
+            "origin: {face: U1, w: [0.0, 0.25]}",
+        )
+        .replace(
+            "insertion: {tendon_edge: V1}",
+            "insertion: {tendon_edge: W1}",
+        );
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("swapped.yaml");
     std::fs::write(&path, &text).unwrap();
     let spec = MuscleSpec::load(&path).unwrap();
     let c = &spec.build().unwrap().compartments[0];
-    let out = bin().arg("make").arg(&path).arg("-o").arg(dir.path().join("out")).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .arg("make")
+        .arg(&path)
+        .arg("-o")
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let model = MuscleModel::load(dir.path().join("out/unipennate.yaml")).unwrap();
     assert_eq!((model.origin, model.insertion), (Face::U1, Face::U0));
     let mech = std::fs::read_to_string(dir.path().join("out/mechanics/unipennate.yaml")).unwrap();
@@ -269,14 +292,26 @@ fn bad(name: &str, text: &str, want: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join(name);
     std::fs::write(&path, text).unwrap();
-    let out = bin().arg("make").arg(&path).arg("-o").arg(dir.path().join("out")).output().unwrap();
+    let out = bin()
+        .arg("make")
+        .arg(&path)
+        .arg("-o")
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{name}: accepted");
-    assert!(err.contains(&path.display().to_string()), "{name}: no file in: {err}");
+    assert!(
+        err.contains(&path.display().to_string()),
+        "{name}: no file in: {err}"
+    );
     for w in want {
         assert!(err.contains(w), "{name}: no '{w}' in: {err}");
     }
-    assert!(!dir.path().join("out").join("fibres.csv").exists(), "{name}: wrote output");
+    assert!(
+        !dir.path().join("out").join("fibres.csv").exists(),
+        "{name}: wrote output"
+    );
 }
 
 const GOOD: &str = "format: myolattice-spec
@@ -303,31 +338,125 @@ fn good_minimal_specs_make() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join(name);
         std::fs::write(&path, text).unwrap();
-        let out = bin().arg("make").arg(&path).arg("-o").arg(dir.path().join("out")).output().unwrap();
-        assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        let out = bin()
+            .arg("make")
+            .arg(&path)
+            .arg("-o")
+            .arg(dir.path().join("out"))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
 }
 
 #[test]
 fn bad_specs_name_file_field_and_value() {
-    bad("unknown.yaml", &GOOD.replace("fibres: {", "fibres: {colour: red, "), &["colour"]);
-    bad("unknown_top.yaml", &format!("{GOOD}tendon: 3\n"), &["tendon"]);
-    bad("missing.yaml", &GOOD.replace(", pennation_deg: [20, 25]", ""), &["pennation_deg"]);
-    bad("missing_top.yaml", &GOOD.replace("architecture: unipennate\n", ""), &["architecture"]);
-    bad("no_fibres.yaml", &GOOD.replace("fibres: {length: [0.04, 0.035], pennation_deg: [20, 25]}\n", ""), &["fibres"]);
-    bad("negative.yaml", &GOOD.replace("length: [0.04, 0.035]", "length: [0.04, -0.035]"), &["fibres.length[1]", "-0.035"]);
-    bad("negative_apo.yaml", &GOOD.replace("length: 0.06", "length: -0.06"), &["aponeurosis.length", "-0.06"]);
-    bad("pennation90.yaml", &GOOD.replace("[20, 25]", "[20, 90]"), &["fibres.pennation_deg[1]", "90"]);
-    bad("pennation100.yaml", &GOOD.replace("[20, 25]", "[100, 25]"), &["fibres.pennation_deg[0]", "100"]);
-    bad("thickness0.yaml", &FUSIFORM.replace("thickness: [0.01, 0.015, 0.01]", "thickness: [0.01, 0, 0.01]"), &["belly.thickness[1]", "= 0"]);
-    bad("thickness_across0.yaml", &GOOD.replace("[1.0, 1.0]", "[0, 1.0]"), &["belly.thickness_across[0]", "= 0"]);
-    bad("width0.yaml", &GOOD.replace("width: [0.03]", "width: [0]"), &["aponeurosis.width[0]", "= 0"]);
-    bad("version.yaml", &GOOD.replace("version: 1", "version: 7"), &["version", "7"]);
-    bad("tag.yaml", &GOOD.replace("myolattice-spec", "myolattice-model"), &["format", "myolattice-model"]);
-    bad("wrongkind.yaml", &format!("{FUSIFORM}fibres: {{length: [0.04], pennation_deg: [20]}}\n"), &["fibres", "fusiform"]);
-    bad("kind.yaml", &GOOD.replace("unipennate", "tripennate"), &["tripennate"]);
-    bad("lattice.yaml", &GOOD.replace("[4, 4, 4]", "[4, 2, 4]"), &["fit.lattice[1]", "2"]);
-    bad("origin.yaml", &format!("{GOOD}attachments: {{origin: {{face: V0}}}}\n"), &["attachments.origin.face", "V0"]);
+    bad(
+        "unknown.yaml",
+        &GOOD.replace("fibres: {", "fibres: {colour: red, "),
+        &["colour"],
+    );
+    bad(
+        "unknown_top.yaml",
+        &format!("{GOOD}tendon: 3\n"),
+        &["tendon"],
+    );
+    bad(
+        "missing.yaml",
+        &GOOD.replace(", pennation_deg: [20, 25]", ""),
+        &["pennation_deg"],
+    );
+    bad(
+        "missing_top.yaml",
+        &GOOD.replace("architecture: unipennate\n", ""),
+        &["architecture"],
+    );
+    bad(
+        "no_fibres.yaml",
+        &GOOD.replace(
+            "fibres: {length: [0.04, 0.035], pennation_deg: [20, 25]}\n",
+            "",
+        ),
+        &["fibres"],
+    );
+    bad(
+        "negative.yaml",
+        &GOOD.replace("length: [0.04, 0.035]", "length: [0.04, -0.035]"),
+        &["fibres.length[1]", "-0.035"],
+    );
+    bad(
+        "negative_apo.yaml",
+        &GOOD.replace("length: 0.06", "length: -0.06"),
+        &["aponeurosis.length", "-0.06"],
+    );
+    bad(
+        "pennation90.yaml",
+        &GOOD.replace("[20, 25]", "[20, 90]"),
+        &["fibres.pennation_deg[1]", "90"],
+    );
+    bad(
+        "pennation100.yaml",
+        &GOOD.replace("[20, 25]", "[100, 25]"),
+        &["fibres.pennation_deg[0]", "100"],
+    );
+    bad(
+        "thickness0.yaml",
+        &FUSIFORM.replace(
+            "thickness: [0.01, 0.015, 0.01]",
+            "thickness: [0.01, 0, 0.01]",
+        ),
+        &["belly.thickness[1]", "= 0"],
+    );
+    bad(
+        "thickness_across0.yaml",
+        &GOOD.replace("[1.0, 1.0]", "[0, 1.0]"),
+        &["belly.thickness_across[0]", "= 0"],
+    );
+    bad(
+        "width0.yaml",
+        &GOOD.replace("width: [0.03]", "width: [0]"),
+        &["aponeurosis.width[0]", "= 0"],
+    );
+    bad(
+        "version.yaml",
+        &GOOD.replace("version: 1", "version: 7"),
+        &["version", "7"],
+    );
+    bad(
+        "tag.yaml",
+        &GOOD.replace("myolattice-spec", "myolattice-model"),
+        &["format", "myolattice-model"],
+    );
+    bad(
+        "wrongkind.yaml",
+        &format!("{FUSIFORM}fibres: {{length: [0.04], pennation_deg: [20]}}\n"),
+        &["fibres", "fusiform"],
+    );
+    bad(
+        "kind.yaml",
+        &GOOD.replace("unipennate", "tripennate"),
+        &["tripennate"],
+    );
+    bad(
+        "lattice.yaml",
+        &GOOD.replace("[4, 4, 4]", "[4, 2, 4]"),
+        &["fit.lattice[1]", "2"],
+    );
+    bad(
+        "origin.yaml",
+        &format!("{GOOD}attachments: {{origin: {{face: V0}}}}\n"),
+        &["attachments.origin.face", "V0"],
+    );
     // a geometry that cannot be built: fibres too flat for their aponeurosis
-    bad("flat.yaml", &GOOD.replace("[20, 25]", "[2, 60]").replace("[0.04, 0.035]", "[0.3, 0.01]"), &["fibres"]);
+    bad(
+        "flat.yaml",
+        &GOOD
+            .replace("[20, 25]", "[2, 60]")
+            .replace("[0.04, 0.035]", "[0.3, 0.01]"),
+        &["fibres"],
+    );
 }

@@ -472,7 +472,7 @@ impl MuscleSpec {
             curvature: if pennate {
                 CurvatureSpec {
                     deep_sag: 0.001,
-                    superficial_sag: 0.002,
+                    superficial_sag: 0.001,
                     bow: 0.0,
                 }
             } else {
@@ -544,11 +544,20 @@ impl MuscleSpec {
         }
         let b = &self.belly;
         if kind == Fusiform {
-            positive("belly.length", b.length.ok_or_else(|| missing("belly.length"))?)?;
-            positive_list("belly.width", b.width.as_deref().ok_or_else(|| missing("belly.width"))?, 3)?;
+            positive(
+                "belly.length",
+                b.length.ok_or_else(|| missing("belly.length"))?,
+            )?;
+            positive_list(
+                "belly.width",
+                b.width.as_deref().ok_or_else(|| missing("belly.width"))?,
+                3,
+            )?;
             positive_list(
                 "belly.thickness",
-                b.thickness.as_deref().ok_or_else(|| missing("belly.thickness"))?,
+                b.thickness
+                    .as_deref()
+                    .ok_or_else(|| missing("belly.thickness"))?,
                 3,
             )?;
             if let Some(t) = b.thickness_across {
@@ -590,7 +599,10 @@ impl MuscleSpec {
                     }
                 }
             }
-            let a = self.aponeurosis.as_ref().ok_or_else(|| missing("aponeurosis"))?;
+            let a = self
+                .aponeurosis
+                .as_ref()
+                .ok_or_else(|| missing("aponeurosis"))?;
             match (a.length, b.length) {
                 (Some(l), None) => {
                     positive("aponeurosis.length", l)?;
@@ -642,7 +654,11 @@ impl MuscleSpec {
             fraction_range("attachments.origin.v", o.v)?;
             fraction_range("attachments.origin.w", o.w)?;
             if let Some(e) = att.insertion.tendon_edge {
-                let insertion = if o.face == Face::U0 { Face::U1 } else { Face::U0 };
+                let insertion = if o.face == Face::U0 {
+                    Face::U1
+                } else {
+                    Face::U0
+                };
                 if e.axis() == 0 && e != insertion {
                     return Err(field_err(
                         "attachments.insertion.tendon_edge",
@@ -720,11 +736,14 @@ impl MuscleSpec {
         } else {
             Face::U0
         };
-        let tendon_edge = att.insertion.tendon_edge.unwrap_or(if kind == ArchitectureKind::Fusiform {
-            insertion_face
-        } else {
-            Face::V1
-        });
+        let tendon_edge =
+            att.insertion
+                .tendon_edge
+                .unwrap_or(if kind == ArchitectureKind::Fusiform {
+                    insertion_face
+                } else {
+                    Face::V1
+                });
         let mut compartments = Vec::new();
         if kind == ArchitectureKind::Fusiform {
             let b = &self.belly;
@@ -886,7 +905,10 @@ impl FusiformBelly {
     fn check(&self) -> Result<(), SpecError> {
         for i in 0..=200 {
             let x = i as f64 / 200.0;
-            for (name, p) in [("belly.width", &self.width), ("belly.thickness", &self.thickness)] {
+            for (name, p) in [
+                ("belly.width", &self.width),
+                ("belly.thickness", &self.thickness),
+            ] {
                 if !(p.at(x) > 0.0) {
                     return Err(SpecError::Geometry {
                         what: format!(
@@ -1069,7 +1091,7 @@ impl PennateBlock {
                     let Some(t) = self.truth(s, z) else {
                         return Err(SpecError::Geometry {
                             what: format!(
-                                "the fibre starting {:.1} mm along the deep aponeurosis, {:.1} mm across, never reaches the superficial aponeurosis (fibres.pennation_deg, fibres.length, curvature.superficial_sag, belly.thickness_across)",
+                                "the fibre starting {:.1} mm along the deep aponeurosis, {:.1} mm across, never reaches the superficial aponeurosis, or that aponeurosis, extended back over the fibre's start, rises more steeply than the fibre (fibres.pennation_deg, fibres.length, curvature.superficial_sag, belly.thickness_across)",
                                 s * 1e3, z * 1e3
                             ),
                         });
@@ -1456,7 +1478,9 @@ mod tests {
         }
         // with curvature and taper, the mid-width fibres still have the requested
         // lengths (the taper does not lengthen the centre line's fibres)
-        let m = MuscleSpec::example(ArchitectureKind::Unipennate).build().unwrap();
+        let m = MuscleSpec::example(ArchitectureKind::Unipennate)
+            .build()
+            .unwrap();
         let c = &m.compartments[0];
         assert!((c.truth_at(0.0, 0.5).unwrap().length - 0.045).abs() < 1e-12);
         assert!((c.truth_at(1.0, 0.5).unwrap().length - 0.035).abs() < 1e-12);
@@ -1501,9 +1525,21 @@ mod tests {
                 for (v, w) in [(0.3, 0.6), (0.8, 0.2), (0.5, 0.5)] {
                     let a = c.truth_at(v, w).unwrap();
                     let b = numeric_truth(c, v, w);
-                    assert!((a.length - b.length).abs() < 1e-6 * a.length, "{kind:?} {}: {a:?} {b:?}", c.region);
-                    assert!((a.start - b.start).abs() < 1e-4, "{kind:?} {}: {a:?} {b:?}", c.region);
-                    assert!((a.end - b.end).abs() < 1e-4, "{kind:?} {}: {a:?} {b:?}", c.region);
+                    assert!(
+                        (a.length - b.length).abs() < 1e-6 * a.length,
+                        "{kind:?} {}: {a:?} {b:?}",
+                        c.region
+                    );
+                    assert!(
+                        (a.start - b.start).abs() < 1e-4,
+                        "{kind:?} {}: {a:?} {b:?}",
+                        c.region
+                    );
+                    assert!(
+                        (a.end - b.end).abs() < 1e-4,
+                        "{kind:?} {}: {a:?} {b:?}",
+                        c.region
+                    );
                     // the start-point inversion finds the same fibre
                     let t = c.truth_at_start(&c.point(v, w, 0.0)).unwrap();
                     assert!((t.length - a.length).abs() < 1e-9 * a.length);
@@ -1542,17 +1578,33 @@ mod tests {
             }
             vol /= (n * n * n) as f64;
             let exact = c.volume().unwrap();
-            assert!((vol - exact).abs() < 2e-3 * exact, "{kind:?}: {vol} vs {exact}");
+            assert!(
+                (vol - exact).abs() < 2e-3 * exact,
+                "{kind:?}: {vol} vs {exact}"
+            );
         }
     }
 
     #[test]
     fn absurd_values_name_the_field() {
-        let cases: Vec<(Box<dyn Fn(&mut MuscleSpec)>, &str)> = vec![
-            (Box::new(|s| s.fibres.as_mut().unwrap().length[0] = -0.01), "fibres.length[0] = -0.01"),
-            (Box::new(|s| s.fibres.as_mut().unwrap().pennation_deg[0] = 90.0), "fibres.pennation_deg[0] = 90"),
-            (Box::new(|s| s.aponeurosis.as_mut().unwrap().width[1] = 0.0), "aponeurosis.width[1] = 0"),
-            (Box::new(|s| s.belly.thickness_across = Some([0.0, 1.0])), "belly.thickness_across[0] = 0"),
+        type Edit = Box<dyn Fn(&mut MuscleSpec)>;
+        let cases: Vec<(Edit, &str)> = vec![
+            (
+                Box::new(|s| s.fibres.as_mut().unwrap().length[0] = -0.01),
+                "fibres.length[0] = -0.01",
+            ),
+            (
+                Box::new(|s| s.fibres.as_mut().unwrap().pennation_deg[0] = 90.0),
+                "fibres.pennation_deg[0] = 90",
+            ),
+            (
+                Box::new(|s| s.aponeurosis.as_mut().unwrap().width[1] = 0.0),
+                "aponeurosis.width[1] = 0",
+            ),
+            (
+                Box::new(|s| s.belly.thickness_across = Some([0.0, 1.0])),
+                "belly.thickness_across[0] = 0",
+            ),
             (Box::new(|s| s.version = 2), "version = 2"),
             (Box::new(|s| s.digitise.layers = 1), "digitise.layers = 1"),
         ];

@@ -8,7 +8,7 @@ use myolattice::architecture::parametric::MuscleSpec;
 use myolattice::io::spec::write_make_inputs;
 use myolattice::model::{Face, MuscleModel};
 
-use crate::fit::{FitArgs, Faces, LatticeArg};
+use crate::fit::{Faces, FitArgs, LatticeArg};
 
 /// Arguments of `myolattice make`.
 #[derive(Debug, Args)]
