@@ -88,8 +88,14 @@ impl Acc {
 
 /// make → measure → compare, for one shipped spec.
 fn make_and_measure(kind: &str) {
-    let spec_file = spec_path(kind);
-    let spec = MuscleSpec::load(&spec_file).unwrap();
+    make_and_measure_file(kind, &spec_path(kind), true);
+}
+
+/// As [`make_and_measure`] for a spec file of kind `kind`; `single_fibres` also checks the
+/// one fibre at each end of the gradient (noise-free digitizations only: under noise a
+/// single edge fibre's end angle scatters by about a degree, so only bin means are held).
+fn make_and_measure_file(kind: &str, spec_file: &Path, single_fibres: bool) {
+    let spec = MuscleSpec::load(spec_file).unwrap();
     let muscle = spec.build().unwrap();
     let dir = tempfile::tempdir().unwrap();
     let out = bin()
@@ -168,7 +174,12 @@ fn make_and_measure(kind: &str) {
         // the requested values at both ends of the gradients (mid-width fibres), measured
         // on the fitted solid at the model's (v, w) of the spec's (v, 0.5)
         let w_model = 0.5;
-        for (v, idx) in [(0.0, 0), (1.0, 1)] {
+        let ends: &[(f64, usize)] = if single_fibres {
+            &[(0.0, 0), (1.0, 1)]
+        } else {
+            &[]
+        };
+        for &(v, idx) in ends {
             let t = c.truth_at(v, 0.5).unwrap();
             let l = fibre_length(solid, v, w_model);
             let a0 = pennation(solid, v, w_model, FibreEnd::Start)
@@ -232,6 +243,19 @@ fn make_multipennate() {
 #[test]
 fn make_fusiform() {
     make_and_measure("fusiform");
+}
+
+#[test]
+fn make_unipennate_noisy() {
+    // the same muscle digitized with 0.2 mm noise per coordinate (a careful dissection)
+    let text = std::fs::read_to_string(spec_path("unipennate"))
+        .unwrap()
+        .replace("noise: 0.0, seed: 1", "noise: 0.0002, seed: 3");
+    assert!(text.contains("noise: 0.0002"));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("unipennate_noisy.yaml");
+    std::fs::write(&path, text).unwrap();
+    make_and_measure_file("unipennate (0.2 mm noise)", &path, false);
 }
 
 #[test]
