@@ -21,9 +21,9 @@ mod cvsf;
 mod fibre_set;
 mod fit;
 mod measure;
+pub mod parametric;
 mod quadrature;
 mod smoothing;
-pub mod parametric;
 pub mod soleus;
 pub mod synthetic;
 
