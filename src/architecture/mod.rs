@@ -21,6 +21,7 @@ mod cvsf;
 mod fibre_set;
 mod fit;
 mod measure;
+pub mod parametric;
 mod quadrature;
 mod smoothing;
 pub mod soleus;
