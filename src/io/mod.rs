@@ -14,3 +14,5 @@
 pub mod fibres;
 pub mod files;
 pub mod model;
+#[cfg(feature = "osim")]
+pub mod osim;

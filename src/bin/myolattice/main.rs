@@ -9,6 +9,7 @@ mod kernel;
 mod limits;
 mod measure;
 mod node;
+mod osim;
 mod simulate;
 mod validate;
 
@@ -44,6 +45,8 @@ enum Command {
     Node(node::NodeArgs),
     /// Validate the mechanics against the OpenSim 4.6 equivalent and in-vivo data (table + plots).
     Validate(validate::ValidateArgs),
+    /// Read an OpenSim model's muscle: architecture, path and moment arms (--info prints them).
+    ImportOsim(osim::ImportOsimArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -69,6 +72,7 @@ fn main() -> std::process::ExitCode {
         Command::Emg(a) => simulate::run_emg(a),
         Command::Node(a) => node::run(a),
         Command::Validate(a) => validate::run(a),
+        Command::ImportOsim(a) => osim::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
