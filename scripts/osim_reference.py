@@ -6,8 +6,9 @@ Loads MODEL with the opensim wheel, and for each muscle asked for and each coord
 coordinate to N values spread evenly over its range (end points included; every other
 coordinate at its default, constraints enforced) and records `GeometryPath` length and
 `Muscle.computeMomentArm`, and OpenSim's own central difference of its lengths,
--(L(q+h) - L(q-h))/(2h) with h = 1e-4 (clamping off for the two extra values). Also the
-value the coordinate has after OpenSim's assembly (`q_assembled`: the coupler is satisfied by
+-(L(q+h) - L(q-h))/(2h) with h = 1e-4 (meaningful inside the range only: OpenSim clamps at its ends). Also the
+value the coordinate has after OpenSim's assembly (a locked coordinate is unlocked and
+set without assembly, or it would not move) (`q_assembled`: the coupler is satisfied by
 an assembler, which leaves coordinates ~1e-5 off the value asked for near range ends).
 Prints JSON:
 
@@ -77,19 +78,28 @@ def main():
             qs = np.linspace(lo, hi, a.samples) if a.samples > 1 else np.array([0.5 * (lo + hi)])
             row = {"q": [], "q_assembled": [], "length": [], "moment_arm": [], "moment_arm_fd": []}
 
+            locked = c.getLocked(s0)
+
+            def set_value(s, q):
+                # A locked coordinate stays where it is through OpenSim's assembly even when
+                # unlocked in the state: set it without assembling (locked coordinates take part
+                # in no coupler in the models read here).
+                if locked:
+                    c.setLocked(s, False)
+                    c.setValue(s, float(q), False)
+                else:
+                    c.setValue(s, float(q))
+                model.realizePosition(s)
+
             def length_at(q):
                 s = osim.State(s0)
-                c.setLocked(s, False)
                 c.setClamped(s, False)
-                c.setValue(s, float(q))
-                model.realizePosition(s)
+                set_value(s, q)
                 return mus.getLength(s)
 
             for q in qs:
                 s = osim.State(s0)
-                c.setLocked(s, False)
-                c.setValue(s, float(q))
-                model.realizePosition(s)
+                set_value(s, q)
                 row["q"].append(float(q))
                 row["q_assembled"].append(c.getValue(s))
                 row["length"].append(mus.getLength(s))
