@@ -36,6 +36,7 @@ def main():
 
     import opensim as osim  # after argparse, so --help works without it
 
+    osim.Logger.removeFileSink()  # no opensim.log left in the working directory
     osim.Logger.setLevelString("error")
     model = osim.Model(a.model)
     s0 = model.initSystem()

@@ -50,6 +50,7 @@ def main():
     ap.add_argument("--samples", type=int, default=11)
     a = ap.parse_args()
 
+    osim.Logger.removeFileSink()  # no opensim.log left in the working directory
     osim.Logger.setLevelString("error")
     model = osim.Model(a.model)
     s0 = model.initSystem()

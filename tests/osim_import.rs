@@ -24,7 +24,9 @@ fn edit(text: &str, from: &str, to: &str) -> String {
 
 fn muscle_error(xml: &str, muscle: &str) -> String {
     let m = OsimModel::parse(xml, "edited.osim").unwrap();
-    m.muscle(muscle, WrapPolicy::Refuse).unwrap_err().to_string()
+    m.muscle(muscle, WrapPolicy::Refuse)
+        .unwrap_err()
+        .to_string()
 }
 
 #[test]
@@ -32,7 +34,15 @@ fn reads_every_muscle_with_its_architecture_and_tendon_strain_source() {
     let m = model();
     assert_eq!(
         m.muscle_names(),
-        ["vas_int", "bifem_lh", "gas_med", "soleus", "tib_ant", "ext_hal", "semimem_wrapped"]
+        [
+            "vas_int",
+            "bifem_lh",
+            "gas_med",
+            "soleus",
+            "tib_ant",
+            "ext_hal",
+            "semimem_wrapped"
+        ]
     );
     let v = m.muscle("vas_int", WrapPolicy::Refuse).unwrap();
     assert_eq!(v.kind, "DeGrooteFregly2016Muscle");
@@ -41,7 +51,9 @@ fn reads_every_muscle_with_its_architecture_and_tendon_strain_source() {
     assert_eq!(v.pennation_angle_at_optimal, 0.0523599);
     assert_eq!(v.tendon_slack_length, 0.136);
     assert_eq!(v.tendon_strain_at_one_norm_force, 0.045);
-    assert!(v.tendon_strain_source.contains("tendon_strain_at_one_norm_force"));
+    assert!(v
+        .tendon_strain_source
+        .contains("tendon_strain_at_one_norm_force"));
     let strain = |n: &str| {
         let mu = m.muscle(n, WrapPolicy::Refuse).unwrap();
         (mu.tendon_strain_at_one_norm_force, mu.tendon_strain_source)
@@ -85,7 +97,10 @@ fn reads_path_points_of_each_kind_and_the_spanned_coordinates() {
     let b = m.muscle("bifem_lh", WrapPolicy::Refuse).unwrap();
     assert!(matches!(b.path[2].kind, PathPointKind::Moving { .. }));
     let knee = &m.muscle("vas_int", WrapPolicy::Refuse).unwrap().coordinates[0];
-    assert_eq!((knee.range, knee.default, knee.joint.as_str()), ([-2.0, 0.1], -0.3, "knee"));
+    assert_eq!(
+        (knee.range, knee.default, knee.joint.as_str()),
+        ([-2.0, 0.1], -0.3, "knee")
+    );
 }
 
 #[test]
@@ -117,7 +132,10 @@ fn moment_arm_is_minus_the_slope_of_the_length() {
         let l = |x: f64| m.path_length(&mu, &[(coordinate, x)]).unwrap();
         let secant = -(l(q + 1e-3) - l(q - 1e-3)) / 2e-3;
         let r = m.moment_arm(&mu, coordinate, &[(coordinate, q)]).unwrap();
-        assert!((r - secant).abs() < 1e-5 * r.abs().max(1e-3), "{muscle}: {r} vs {secant}");
+        assert!(
+            (r - secant).abs() < 1e-5 * r.abs().max(1e-3),
+            "{muscle}: {r} vs {secant}"
+        );
         assert!(r.abs() > 1e-3, "{muscle}: a moment arm of more than 1 mm");
     }
 }
@@ -125,17 +143,24 @@ fn moment_arm_is_minus_the_slope_of_the_length() {
 #[test]
 fn wrapping_is_refused_by_name_or_ignored_with_a_warning() {
     let m = model();
-    let e = m
-        .muscle("semimem_wrapped", WrapPolicy::Refuse)
-        .unwrap_err();
+    let e = m.muscle("semimem_wrapped", WrapPolicy::Refuse).unwrap_err();
     assert!(matches!(e, OsimError::Unsupported { .. }));
     let e = e.to_string();
-    for w in [FILE, "semimem_wrapped", "semimem-wrap", "femur_condyles", "WrapCylinder on /bodyset/femur"] {
+    for w in [
+        FILE,
+        "semimem_wrapped",
+        "semimem-wrap",
+        "femur_condyles",
+        "WrapCylinder on /bodyset/femur",
+    ] {
         assert!(e.contains(w), "{w} not in: {e}");
     }
     let ok = m.muscle("semimem_wrapped", WrapPolicy::Ignore).unwrap();
     assert_eq!(ok.wrapping.len(), 1);
-    assert!(ok.warnings.iter().any(|w| w.contains("semimem-wrap") && w.contains("ignored")));
+    assert!(ok
+        .warnings
+        .iter()
+        .any(|w| w.contains("semimem-wrap") && w.contains("ignored")));
 }
 
 #[test]
@@ -145,28 +170,78 @@ fn a_missing_muscle_lists_the_available_ones() {
         .unwrap_err()
         .to_string();
     assert!(e.contains(FILE) && e.contains("soleus_r"), "{e}");
-    assert!(e.contains("vas_int, bifem_lh, gas_med, soleus, tib_ant"), "{e}");
+    assert!(
+        e.contains("vas_int, bifem_lh, gas_med, soleus, tib_ant"),
+        "{e}"
+    );
 }
 
 #[test]
 fn absurd_values_name_the_muscle_and_field() {
     let t = text();
     let e = muscle_error(
-        &edit(&t, "<pennation_angle_at_optimal>0.436332<", "<pennation_angle_at_optimal>1.6<"),
+        &edit(
+            &t,
+            "<pennation_angle_at_optimal>0.436332<",
+            "<pennation_angle_at_optimal>1.6<",
+        ),
         "soleus",
     );
-    assert!(e.contains("edited.osim") && e.contains("soleus") && e.contains("pennation_angle_at_optimal") && e.contains("90°"), "{e}");
+    assert!(
+        e.contains("edited.osim")
+            && e.contains("soleus")
+            && e.contains("pennation_angle_at_optimal")
+            && e.contains("90°"),
+        "{e}"
+    );
     assert!(e.contains("line "), "{e}");
-    let e = muscle_error(&edit(&t, "<max_isometric_force>1227<", "<max_isometric_force>-1227<"), "tib_ant");
-    assert!(e.contains("tib_ant") && e.contains("max_isometric_force") && e.contains("-1227"), "{e}");
-    let e = muscle_error(&edit(&t, "<optimal_fiber_length>0.044<", "<optimal_fiber_length>44<"), "soleus");
-    assert!(e.contains("optimal_fiber_length") && e.contains("metres"), "{e}");
-    let e = muscle_error(&edit(&t, "<FmaxTendonStrain>0.033<", "<FmaxTendonStrain>3.3<"), "bifem_lh");
+    let e = muscle_error(
+        &edit(
+            &t,
+            "<max_isometric_force>1227<",
+            "<max_isometric_force>-1227<",
+        ),
+        "tib_ant",
+    );
+    assert!(
+        e.contains("tib_ant") && e.contains("max_isometric_force") && e.contains("-1227"),
+        "{e}"
+    );
+    let e = muscle_error(
+        &edit(
+            &t,
+            "<optimal_fiber_length>0.044<",
+            "<optimal_fiber_length>44<",
+        ),
+        "soleus",
+    );
+    assert!(
+        e.contains("optimal_fiber_length") && e.contains("metres"),
+        "{e}"
+    );
+    let e = muscle_error(
+        &edit(&t, "<FmaxTendonStrain>0.033<", "<FmaxTendonStrain>3.3<"),
+        "bifem_lh",
+    );
     assert!(e.contains("FmaxTendonStrain"), "{e}");
-    let e = muscle_error(&edit(&t, "<location>0 0.031 -0.005</location>", "<location>0 31 -5</location>"), "gas_med");
-    assert!(e.contains("gas_med-P4") && e.contains("location") && e.contains("metres"), "{e}");
+    let e = muscle_error(
+        &edit(
+            &t,
+            "<location>0 0.031 -0.005</location>",
+            "<location>0 31 -5</location>",
+        ),
+        "gas_med",
+    );
+    assert!(
+        e.contains("gas_med-P4") && e.contains("location") && e.contains("metres"),
+        "{e}"
+    );
     // a bad muscle does not stop the others
-    let edited = edit(&t, "<max_isometric_force>1227<", "<max_isometric_force>-1227<");
+    let edited = edit(
+        &t,
+        "<max_isometric_force>1227<",
+        "<max_isometric_force>-1227<",
+    );
     let m = OsimModel::parse(&edited, "edited.osim").unwrap();
     assert!(m.muscle("soleus", WrapPolicy::Refuse).is_ok());
 }
@@ -174,24 +249,48 @@ fn absurd_values_name_the_muscle_and_field() {
 #[test]
 fn missing_fields_and_references_name_the_element() {
     let t = text();
-    let e = muscle_error(&edit(&t, "<optimal_fiber_length>0.044</optimal_fiber_length>", ""), "soleus");
-    assert!(e.contains("soleus") && e.contains("missing <optimal_fiber_length>"), "{e}");
+    let e = muscle_error(
+        &edit(&t, "<optimal_fiber_length>0.044</optimal_fiber_length>", ""),
+        "soleus",
+    );
+    assert!(
+        e.contains("soleus") && e.contains("missing <optimal_fiber_length>"),
+        "{e}"
+    );
     let e = muscle_error(
         &edit(&t, "<location>0 0.031 -0.005</location>", ""),
         "gas_med",
     );
-    assert!(e.contains("gas_med-P4") && e.contains("missing <location>"), "{e}");
+    assert!(
+        e.contains("gas_med-P4") && e.contains("missing <location>"),
+        "{e}"
+    );
     let moved = edit(
         &t,
         "<socket_parent_frame>/bodyset/calcn</socket_parent_frame>\n\t\t\t\t\t\t\t\t\t<location>0 0.031 -0.005</location>\n\t\t\t\t\t\t\t\t</PathPoint>\n\t\t\t\t\t\t\t</objects>\n\t\t\t\t\t\t</PathPointSet>\n\t\t\t\t\t</GeometryPath>\n\t\t\t\t\t<max_isometric_force>6195",
         "<socket_parent_frame>/bodyset/calcaneus</socket_parent_frame>\n\t\t\t\t\t\t\t\t\t<location>0 0.031 -0.005</location>\n\t\t\t\t\t\t\t\t</PathPoint>\n\t\t\t\t\t\t\t</objects>\n\t\t\t\t\t\t</PathPointSet>\n\t\t\t\t\t</GeometryPath>\n\t\t\t\t\t<max_isometric_force>6195",
     );
     let e = muscle_error(&moved, "soleus");
-    assert!(e.contains("soleus-P3") && e.contains("socket_parent_frame") && e.contains("/bodyset/calcaneus"), "{e}");
-    let e = OsimModel::parse(&edit(&t, "<socket_parent>/bodyset/talus</socket_parent>", "<socket_parent>/bodyset/astragalus</socket_parent>"), "edited.osim")
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("talus_offset") && e.contains("socket_parent") && e.contains("astragalus"), "{e}");
+    assert!(
+        e.contains("soleus-P3")
+            && e.contains("socket_parent_frame")
+            && e.contains("/bodyset/calcaneus"),
+        "{e}"
+    );
+    let e = OsimModel::parse(
+        &edit(
+            &t,
+            "<socket_parent>/bodyset/talus</socket_parent>",
+            "<socket_parent>/bodyset/astragalus</socket_parent>",
+        ),
+        "edited.osim",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("talus_offset") && e.contains("socket_parent") && e.contains("astragalus"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -219,28 +318,52 @@ fn unsupported_elements_are_named() {
         &t[end + "</PinJoint>".len()..]
     );
     let m = OsimModel::parse(&ball, "edited.osim").unwrap();
-    let e = m.muscle("soleus", WrapPolicy::Refuse).unwrap_err().to_string();
-    assert!(e.contains("soleus") && e.contains("joint 'ankle'") && e.contains("BallJoint"), "{e}");
-    assert!(m.muscle("vas_int", WrapPolicy::Refuse).is_ok());
-    // an OpenSim 3 document
-    let e = OsimModel::parse(&edit(&t, "Version=\"40000\"", "Version=\"30000\""), "old.osim")
+    let e = m
+        .muscle("soleus", WrapPolicy::Refuse)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("old.osim") && e.contains("30000") && e.contains("OpenSim 4"), "{e}");
+    assert!(
+        e.contains("soleus") && e.contains("joint 'ankle'") && e.contains("BallJoint"),
+        "{e}"
+    );
+    assert!(m.muscle("vas_int", WrapPolicy::Refuse).is_ok());
+    // an OpenSim 3 document
+    let e = OsimModel::parse(
+        &edit(&t, "Version=\"40000\"", "Version=\"30000\""),
+        "old.osim",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("old.osim") && e.contains("30000") && e.contains("OpenSim 4"),
+        "{e}"
+    );
 }
 
 #[test]
 fn units_other_than_metres_and_malformed_xml_are_refused() {
     let t = text();
-    let e = OsimModel::parse(&edit(&t, "<length_units>meters<", "<length_units>millimeters<"), "mm.osim")
-        .unwrap_err();
+    let e = OsimModel::parse(
+        &edit(&t, "<length_units>meters<", "<length_units>millimeters<"),
+        "mm.osim",
+    )
+    .unwrap_err();
     assert!(matches!(e, OsimError::Units { .. }));
     let e = e.to_string();
-    assert!(e.contains("mm.osim") && e.contains("length_units") && e.contains("millimeters") && e.contains("metres"), "{e}");
+    assert!(
+        e.contains("mm.osim")
+            && e.contains("length_units")
+            && e.contains("millimeters")
+            && e.contains("metres"),
+        "{e}"
+    );
     let e = OsimModel::parse(&edit(&t, "<force_units>N<", "<force_units>kN<"), "kn.osim")
         .unwrap_err()
         .to_string();
     assert!(e.contains("force_units") && e.contains("kN"), "{e}");
     let e = OsimModel::parse(&t[..t.len() / 2], "cut.osim").unwrap_err();
-    assert!(matches!(e, OsimError::Xml { .. }) && e.to_string().contains("cut.osim"), "{e}");
+    assert!(
+        matches!(e, OsimError::Xml { .. }) && e.to_string().contains("cut.osim"),
+        "{e}"
+    );
 }

@@ -43,7 +43,8 @@ impl Pose {
 
     /// OpenSim's frame orientation: body-fixed X-Y-Z rotations by the three angles.
     pub fn from_xyz_body_fixed(angles: [f64; 3], translation: [f64; 3]) -> Pose {
-        let r = rot(&Vector3::x(), angles[0]) * rot(&Vector3::y(), angles[1])
+        let r = rot(&Vector3::x(), angles[0])
+            * rot(&Vector3::y(), angles[1])
             * rot(&Vector3::z(), angles[2]);
         Pose {
             r,
@@ -67,7 +68,10 @@ pub(crate) enum FrameKind {
     /// A body; its pose comes from the joint whose child frame sits on it.
     Body,
     /// A `PhysicalOffsetFrame`: a fixed transform in its parent frame.
-    Offset { parent: usize, offset: Pose },
+    Offset {
+        parent: usize,
+        offset: Pose,
+    },
 }
 
 /// A frame of the model, by its absolute component path (`/ground`, `/bodyset/femur`,
@@ -87,6 +91,13 @@ pub(crate) struct TransformAxis {
     pub function: OsimFunction,
 }
 
+/// A `CustomJoint`'s six axes.
+#[derive(Debug, Clone)]
+pub(crate) struct SpatialTransform {
+    pub rotations: [TransformAxis; 3],
+    pub translations: [TransformAxis; 3],
+}
+
 /// The joint types a path can be evaluated through.
 #[derive(Debug, Clone)]
 pub(crate) enum JointKind {
@@ -98,10 +109,7 @@ pub(crate) enum JointKind {
     /// Body-fixed rotations about x, then y.
     Universal,
     /// Three rotations (body-fixed, in order), then translations in the parent frame.
-    Custom {
-        rotations: [TransformAxis; 3],
-        translations: [TransformAxis; 3],
-    },
+    Custom(Box<SpatialTransform>),
     /// A joint type this reader does not evaluate (its tag); an error only if a path needs it.
     Unsupported(String),
 }
@@ -194,10 +202,11 @@ impl Kinematics {
                 r: rot(&Vector3::x(), c(0)) * rot(&Vector3::y(), c(1)),
                 p: Vector3::zeros(),
             },
-            JointKind::Custom {
-                rotations,
-                translations,
-            } => {
+            JointKind::Custom(st) => {
+                let SpatialTransform {
+                    rotations,
+                    translations,
+                } = st.as_ref();
                 let value = |a: &TransformAxis| a.function.eval(a.coordinate.map_or(0.0, |i| q[i]));
                 let mut r = Matrix3::identity();
                 for a in rotations {
@@ -290,12 +299,10 @@ impl Kinematics {
     pub fn joint_uses(&self, joint: usize, c: usize) -> bool {
         let j = &self.joints[joint];
         match &j.kind {
-            JointKind::Custom {
-                rotations,
-                translations,
-            } => rotations
+            JointKind::Custom(st) => st
+                .rotations
                 .iter()
-                .chain(translations)
+                .chain(&st.translations)
                 .any(|a| a.coordinate == Some(c) && !a.function.is_constant()),
             _ => j.coordinates.contains(&c),
         }

@@ -104,7 +104,7 @@ use roxmltree::{Document, Node};
 pub use function::{CubicSpline, OsimFunction};
 use kinematics::{
     Coordinate, Coupler, Frame, FrameKind, Joint, JointKind, Kinematics, Pose, PoseError,
-    TransformAxis,
+    SpatialTransform, TransformAxis,
 };
 
 /// Tendon strain at one normalised force when a muscle type has no such field: 0.049, the
@@ -448,10 +448,18 @@ impl<'a, 'i> Cx<'a, 'i> {
     }
 
     fn opt_f64(&self, owner: &str, parent: Node, field: &str) -> Result<Option<f64>, OsimError> {
-        Ok(self.opt_numbers(owner, parent, field, Some(1))?.map(|v| v[0]))
+        Ok(self
+            .opt_numbers(owner, parent, field, Some(1))?
+            .map(|v| v[0]))
     }
 
-    fn req_f64(&self, owner: &str, parent: Node, field: &str, hint: &str) -> Result<f64, OsimError> {
+    fn req_f64(
+        &self,
+        owner: &str,
+        parent: Node,
+        field: &str,
+        hint: &str,
+    ) -> Result<f64, OsimError> {
         self.opt_f64(owner, parent, field)?
             .ok_or_else(|| self.missing(owner.into(), field, hint))
     }
@@ -480,7 +488,10 @@ fn objects<'a, 'i>(set: Option<Node<'a, 'i>>) -> Vec<Node<'a, 'i>> {
 }
 
 fn text<'a>(n: Node<'a, '_>, tag: &str) -> Option<&'a str> {
-    child(n, tag).and_then(|c| c.text()).map(str::trim).filter(|t| !t.is_empty())
+    child(n, tag)
+        .and_then(|c| c.text())
+        .map(str::trim)
+        .filter(|t| !t.is_empty())
 }
 
 fn name_of(n: Node) -> String {
@@ -565,7 +576,11 @@ fn parse_function(cx: &Cx, owner: &str, f: Node) -> Result<OsimFunction, OsimErr
                 return Err(cx.bad(
                     el,
                     "y",
-                    format!("has {} values for {} in <x>; at least 2 each, as many", y.len(), x.len()),
+                    format!(
+                        "has {} values for {} in <x>; at least 2 each, as many",
+                        y.len(),
+                        x.len()
+                    ),
                 ));
             }
             if x.windows(2).any(|w| w[1] <= w[0]) {
@@ -589,10 +604,7 @@ fn parse_function(cx: &Cx, owner: &str, f: Node) -> Result<OsimFunction, OsimErr
         other => {
             return Err(cx.unsupported(
                 el,
-                format!(
-                    "function type {other} (read: {})",
-                    FUNCTION_TAGS.join(", ")
-                ),
+                format!("function type {other} (read: {})", FUNCTION_TAGS.join(", ")),
             ))
         }
     })
@@ -681,15 +693,18 @@ impl OsimModel {
                 ))
             }
         }
-        let model = child(root, "Model")
-            .ok_or_else(|| cx.missing(cx.el(root), "Model", ""))?;
+        let model = child(root, "Model").ok_or_else(|| cx.missing(cx.el(root), "Model", ""))?;
         for (field, accepted, expected) in [
             (
                 "length_units",
                 &["meters", "meter", "metres", "metre", "m"][..],
                 "metres (meters, m)",
             ),
-            ("force_units", &["N", "newtons", "newton"][..], "newtons (N)"),
+            (
+                "force_units",
+                &["N", "newtons", "newton"][..],
+                "newtons (N)",
+            ),
         ] {
             if let Some(u) = text(model, field) {
                 if !accepted.iter().any(|a| a.eq_ignore_ascii_case(u)) {
@@ -723,8 +738,13 @@ impl OsimModel {
         }
         let offset_frame = |cx: &Cx, f: Node, base: &str| -> Result<RawFrame, OsimError> {
             let el = cx.el(f);
-            let parent = text(f, "socket_parent")
-                .ok_or_else(|| cx.missing(el.clone(), "socket_parent", " (the frame it is offset from)"))?;
+            let parent = text(f, "socket_parent").ok_or_else(|| {
+                cx.missing(
+                    el.clone(),
+                    "socket_parent",
+                    " (the frame it is offset from)",
+                )
+            })?;
             let t = cx.vec3(&el, f, "translation")?.unwrap_or([0.0; 3]);
             let o = cx.vec3(&el, f, "orientation")?.unwrap_or([0.0; 3]);
             let path = format!("{base}/{}", name_of(f));
@@ -804,7 +824,8 @@ impl OsimModel {
                         return Err(cx.bad(el, "range", "has its upper bound below the lower"));
                     }
                     let parse_bool = |field: &str| text(c, field).is_some_and(|t| t == "true");
-                    kin.coordinate_index.insert(name.clone(), kin.coordinates.len());
+                    kin.coordinate_index
+                        .insert(name.clone(), kin.coordinates.len());
                     kin.coordinates.push(Coordinate {
                         name,
                         joint: ji,
@@ -870,10 +891,18 @@ impl OsimModel {
                 )),
             };
             let (child_body, _) = kin.base(child_frame).map_err(|_| {
-                cx.bad(el.clone(), "socket_child_frame", "is not attached to a body (its frames loop)")
+                cx.bad(
+                    el.clone(),
+                    "socket_child_frame",
+                    "is not attached to a body (its frames loop)",
+                )
             })?;
             if matches!(kin.frames[child_body].kind, FrameKind::Ground) {
-                return Err(cx.bad(el.clone(), "socket_child_frame", "is on ground: ground is no joint's child"));
+                return Err(cx.bad(
+                    el.clone(),
+                    "socket_child_frame",
+                    "is on ground: ground is no joint's child",
+                ));
             }
             if let Some(&other) = kin.body_joint.get(&child_body) {
                 return Err(cx.bad(
@@ -1080,8 +1109,11 @@ impl OsimModel {
         values: &[(&str, f64)],
     ) -> Result<Vec<(String, [f64; 3])>, OsimError> {
         let q = self.q(values)?;
-        self.positions(m, &q)
-            .map(|v| v.into_iter().map(|(n, p)| (n.to_string(), [p.x, p.y, p.z])).collect())
+        self.positions(m, &q).map(|v| {
+            v.into_iter()
+                .map(|(n, p)| (n.to_string(), [p.x, p.y, p.z]))
+                .collect()
+        })
     }
 
     fn positions<'m>(
@@ -1091,12 +1123,16 @@ impl OsimModel {
     ) -> Result<Vec<(&'m str, Vector3<f64>)>, OsimError> {
         let mut out = Vec::with_capacity(m.path.len());
         for p in &m.path {
-            let frame = *self.kin.frame_index.get(&p.frame).ok_or_else(|| OsimError::Dangling {
-                file: self.file.clone(),
-                element: format!("muscle '{}', path point '{}'", m.name, p.name),
-                field: "socket_parent_frame".into(),
-                target: p.frame.clone(),
-            })?;
+            let frame = *self
+                .kin
+                .frame_index
+                .get(&p.frame)
+                .ok_or_else(|| OsimError::Dangling {
+                    file: self.file.clone(),
+                    element: format!("muscle '{}', path point '{}'", m.name, p.name),
+                    field: "socket_parent_frame".into(),
+                    target: p.frame.clone(),
+                })?;
             let local = match &p.kind {
                 PathPointKind::Fixed => Vector3::from(p.location),
                 PathPointKind::Conditional { coordinate, range } => {
@@ -1321,7 +1357,9 @@ fn parse_spatial_transform(
         let function = match function_node(*a) {
             Some(f) => parse_function(cx, &ael, f)?,
             None if coordinate.is_none() => OsimFunction::Constant(0.0),
-            None => return Err(cx.missing(ael, "function", " (the axis's function of its coordinate)")),
+            None => {
+                return Err(cx.missing(ael, "function", " (the axis's function of its coordinate)"))
+            }
         };
         Ok(TransformAxis {
             axis: Vector3::from(axis),
@@ -1329,10 +1367,14 @@ fn parse_spatial_transform(
             function,
         })
     };
-    Ok(JointKind::Custom {
+    Ok(JointKind::Custom(Box::new(SpatialTransform {
         rotations: [get("rotation1")?, get("rotation2")?, get("rotation3")?],
-        translations: [get("translation1")?, get("translation2")?, get("translation3")?],
-    })
+        translations: [
+            get("translation1")?,
+            get("translation2")?,
+            get("translation3")?,
+        ],
+    })))
 }
 
 /// The muscle's `GeometryPath` (directly, or inside a `<path>` property).
@@ -1350,9 +1392,24 @@ fn parse_muscle(
     let tag = m.tag_name().name().to_string();
     let el = format!("{}, muscle", cx.el(m));
     let mut warnings = Vec::new();
-    let fmax = cx.req_f64(&el, m, "max_isometric_force", " (OpenSim would assume 1000 N; set it explicitly)")?;
-    let lopt = cx.req_f64(&el, m, "optimal_fiber_length", " (OpenSim would assume 0.1 m; set it explicitly)")?;
-    let lts = cx.req_f64(&el, m, "tendon_slack_length", " (OpenSim would assume 0.2 m; set it explicitly)")?;
+    let fmax = cx.req_f64(
+        &el,
+        m,
+        "max_isometric_force",
+        " (OpenSim would assume 1000 N; set it explicitly)",
+    )?;
+    let lopt = cx.req_f64(
+        &el,
+        m,
+        "optimal_fiber_length",
+        " (OpenSim would assume 0.1 m; set it explicitly)",
+    )?;
+    let lts = cx.req_f64(
+        &el,
+        m,
+        "tendon_slack_length",
+        " (OpenSim would assume 0.2 m; set it explicitly)",
+    )?;
     let alpha = match cx.opt_f64(&el, m, "pennation_angle_at_optimal")? {
         Some(a) => a,
         None => {
@@ -1361,19 +1418,34 @@ fn parse_muscle(
         }
     };
     if fmax <= 0.0 || fmax > 1e6 {
-        return Err(cx.bad(el, "max_isometric_force", format!("is {fmax} N: a positive force up to 1e6 N expected")));
+        return Err(cx.bad(
+            el,
+            "max_isometric_force",
+            format!("is {fmax} N: a positive force up to 1e6 N expected"),
+        ));
     }
     if lopt <= 0.0 || lopt > 2.0 {
-        return Err(cx.bad(el, "optimal_fiber_length", format!("is {lopt} m: (0, 2] m expected (OpenSim lengths are metres)")));
+        return Err(cx.bad(
+            el,
+            "optimal_fiber_length",
+            format!("is {lopt} m: (0, 2] m expected (OpenSim lengths are metres)"),
+        ));
     }
     if !(0.0..=2.0).contains(&lts) {
-        return Err(cx.bad(el, "tendon_slack_length", format!("is {lts} m: [0, 2] m expected (OpenSim lengths are metres)")));
+        return Err(cx.bad(
+            el,
+            "tendon_slack_length",
+            format!("is {lts} m: [0, 2] m expected (OpenSim lengths are metres)"),
+        ));
     }
     if !(0.0..std::f64::consts::FRAC_PI_2).contains(&alpha) {
         return Err(cx.bad(
             el,
             "pennation_angle_at_optimal",
-            format!("is {alpha} rad ({:.1}°): [0°, 90°) expected, in radians", alpha.to_degrees()),
+            format!(
+                "is {alpha} rad ({:.1}°): [0°, 90°) expected, in radians",
+                alpha.to_degrees()
+            ),
         ));
     }
     let (strain, strain_field, source) = match tag.as_str() {
@@ -1399,7 +1471,11 @@ fn parse_muscle(
                 }
                 None => None,
             };
-            (v, "TendonForceLengthCurve/strain_at_one_norm_force", DEFAULT_TENDON_STRAIN)
+            (
+                v,
+                "TendonForceLengthCurve/strain_at_one_norm_force",
+                DEFAULT_TENDON_STRAIN,
+            )
         }
         _ => (None, "", DEFAULT_TENDON_STRAIN),
     };
@@ -1416,7 +1492,11 @@ fn parse_muscle(
     };
     if !(strain > 0.0 && strain < 1.0) {
         let field = strain_field.rsplit('/').next().unwrap_or(strain_field);
-        return Err(cx.bad(el, field, format!("is {strain}: a strain in (0, 1) expected")));
+        return Err(cx.bad(
+            el,
+            field,
+            format!("is {strain}: a strain in (0, 1) expected"),
+        ));
     }
     if strain_field.is_empty() {
         warnings.push(format!("tendon strain: {strain_source}"));
@@ -1427,23 +1507,30 @@ fn parse_muscle(
         if let Some(other) = elements(p).find(|c| c.tag_name().name() != "GeometryPath") {
             return Err(cx.unsupported(
                 format!("{el}, {}", cx.el(other)),
-                format!("path type {} (GeometryPath is read)", other.tag_name().name()),
+                format!(
+                    "path type {} (GeometryPath is read)",
+                    other.tag_name().name()
+                ),
             ));
         }
     }
     let mut path = Vec::new();
-    let gp_path = format!("/forceset/{name}/{}", gp.attribute("name").unwrap_or("path"));
-    let coordinate_ref = |pel: &str, p: Node, field: &str, old: &str| -> Result<Option<String>, OsimError> {
-        let Some(s) = text(p, field).or_else(|| text(p, old)) else {
-            return Ok(None);
+    let gp_path = format!(
+        "/forceset/{name}/{}",
+        gp.attribute("name").unwrap_or("path")
+    );
+    let coordinate_ref =
+        |pel: &str, p: Node, field: &str, old: &str| -> Result<Option<String>, OsimError> {
+            let Some(s) = text(p, field).or_else(|| text(p, old)) else {
+                return Ok(None);
+            };
+            let n = s.rsplit('/').next().unwrap_or(s);
+            if kin.coordinate_index.contains_key(n) {
+                Ok(Some(n.to_string()))
+            } else {
+                Err(cx.dangling(pel.into(), field, s))
+            }
         };
-        let n = s.rsplit('/').next().unwrap_or(s);
-        if kin.coordinate_index.contains_key(n) {
-            Ok(Some(n.to_string()))
-        } else {
-            Err(cx.dangling(pel.into(), field, s))
-        }
-    };
     for p in objects(child(gp, "PathPointSet")) {
         let kind_tag = p.tag_name().name();
         let pel = format!("{el} '{name}', {}", cx.el(p));
@@ -1458,7 +1545,13 @@ fn parse_muscle(
                     }
                 })
             })
-            .ok_or_else(|| cx.missing(pel.clone(), "socket_parent_frame", " (the frame the point is fixed in)"))?;
+            .ok_or_else(|| {
+                cx.missing(
+                    pel.clone(),
+                    "socket_parent_frame",
+                    " (the frame the point is fixed in)",
+                )
+            })?;
         if !kin.frame_index.contains_key(&frame_ref) {
             return Err(cx.dangling(
                 pel,
@@ -1573,8 +1666,16 @@ fn parse_muscle(
         let chain = kin.chain(frame).map_err(|e| {
             let pel = format!("{el} '{name}', {}", cx.el(p));
             match e {
-                PoseError::Floating(b) => cx.bad(pel, "socket_parent_frame", format!("is on {b}, which no joint connects to ground")),
-                PoseError::Cycle(f) => cx.bad(pel, "socket_parent_frame", format!("is on {f}, whose frames loop")),
+                PoseError::Floating(b) => cx.bad(
+                    pel,
+                    "socket_parent_frame",
+                    format!("is on {b}, which no joint connects to ground"),
+                ),
+                PoseError::Cycle(f) => cx.bad(
+                    pel,
+                    "socket_parent_frame",
+                    format!("is on {f}, whose frames loop"),
+                ),
                 PoseError::Unsupported(j, w) => cx.unsupported(format!("{pel}, joint '{j}'"), w),
             }
         })?;
@@ -1619,7 +1720,10 @@ fn parse_muscle(
             let k = &kin.coordinates[c];
             SpannedCoordinate {
                 name: k.name.clone(),
-                joint: kin.joints.get(k.joint).map_or_else(String::new, |j| j.name.clone()),
+                joint: kin
+                    .joints
+                    .get(k.joint)
+                    .map_or_else(String::new, |j| j.name.clone()),
                 range: k.range,
                 default: k.default,
                 locked: k.locked,
@@ -1649,9 +1753,18 @@ mod tests {
 
     #[test]
     fn component_paths_resolve() {
-        assert_eq!(resolve("/jointset/knee", "femur_offset"), "/jointset/knee/femur_offset");
-        assert_eq!(resolve("/jointset/knee/f", "/bodyset/femur"), "/bodyset/femur");
-        assert_eq!(resolve("/jointset/knee/f", "../../../bodyset/femur"), "/bodyset/femur");
+        assert_eq!(
+            resolve("/jointset/knee", "femur_offset"),
+            "/jointset/knee/femur_offset"
+        );
+        assert_eq!(
+            resolve("/jointset/knee/f", "/bodyset/femur"),
+            "/bodyset/femur"
+        );
+        assert_eq!(
+            resolve("/jointset/knee/f", "../../../bodyset/femur"),
+            "/bodyset/femur"
+        );
         assert_eq!(resolve("/a/b", "./c"), "/a/b/c");
     }
 }
