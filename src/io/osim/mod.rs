@@ -36,6 +36,14 @@
 //!   unsupported and refused only if a muscle's path crosses them.
 //! - `CoordinateCouplerConstraint`s of one independent coordinate.
 //!
+//! # Agreement with OpenSim 4.6
+//! On tests/data/osim/leg2d.osim and on the 38 muscles of Rajagopal et al. (2016) without
+//! wrapping surfaces, lengths agree with OpenSim's to 1.5e-5 (relative) and moment arms with
+//! `computeMomentArm` to 5e-6 (scripts/osim_compare.py). For a `MovingPathPoint` between two
+//! other points, OpenSim's `computeMomentArm` departs from the derivative of its own path
+//! length (by 16 % to several times on the test model's `tib_ant` and `ext_hal`); the
+//! moment arm here is −dL/dq of the length, which matches OpenSim's lengths.
+//!
 //! # Wrapping surfaces
 //! A `PathWrap` is **refused** by default ([`WrapPolicy::Refuse`]): the error names the
 //! muscle, the `PathWrap` and its wrap object (type and body). With
