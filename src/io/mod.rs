@@ -14,4 +14,6 @@
 pub mod fibres;
 pub mod files;
 pub mod model;
+#[cfg(feature = "osim")]
+pub mod osim;
 pub mod spec;

@@ -10,6 +10,7 @@ mod limits;
 mod make;
 mod measure;
 mod node;
+mod osim;
 mod simulate;
 mod validate;
 
@@ -47,6 +48,8 @@ enum Command {
     Node(node::NodeArgs),
     /// Validate the mechanics against the OpenSim 4.6 equivalent and in-vivo data (table + plots).
     Validate(validate::ValidateArgs),
+    /// Read an OpenSim model's muscle: architecture, path and moment arms (--info prints them).
+    ImportOsim(osim::ImportOsimArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -73,6 +76,7 @@ fn main() -> std::process::ExitCode {
         Command::Emg(a) => simulate::run_emg(a),
         Command::Node(a) => node::run(a),
         Command::Validate(a) => validate::run(a),
+        Command::ImportOsim(a) => osim::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
