@@ -33,6 +33,28 @@ pub use replay::{emg_from_bag, ActivationTrack};
 pub use writer::{BagSink, BagSummary, BagWriter, TopicId, CHUNK_SIZE, RESERVE_FILE};
 
 /// Errors of bag reading and writing; each names the file, topic or message.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{BagError, BagReader, BagWriter, Qos};
+/// use myolattice::interfaces::std_msgs::Float64MultiArray;
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("run");
+/// let mut bag = BagWriter::create(&path).unwrap();
+/// // a relative topic name is refused, naming the topic
+/// let e = bag.add_topic_for::<Float64MultiArray>("x", &Qos::reliable(10)).unwrap_err();
+/// assert!(matches!(&e, BagError::TopicName(n) if n == "x"));
+/// assert!(e.to_string().contains("\"x\""));
+/// bag.add_topic_for::<Float64MultiArray>("/x", &Qos::reliable(10)).unwrap();
+/// bag.finish().unwrap();
+/// // a second bag in the same (now non-empty) folder is refused
+/// assert!(matches!(BagWriter::create(&path), Err(BagError::Exists(p)) if p == path));
+/// // a missing topic: the error lists the topics there are, with types
+/// let e = BagReader::open(&path).unwrap().topic_type("/y").unwrap_err();
+/// assert!(matches!(e, BagError::NoTopic { .. }));
+/// let text = e.to_string();
+/// assert!(text.contains("\"/y\"") && text.contains("/x") && text.contains("std_msgs/msg/Float64MultiArray"));
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum BagError {
     /// A file could not be read or written (e.g. no space left on device,

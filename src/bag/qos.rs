@@ -3,6 +3,14 @@
 use std::fmt::Write as _;
 
 /// History policy.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::qos::{History, Qos};
+/// assert_eq!(Qos::reliable(10).history, History::KeepLast);
+/// let all = Qos { history: History::KeepAll, ..Qos::reliable(10) };
+/// assert!(all.to_rosbag2_yaml().starts_with("- history: keep_all\n"));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum History {
     /// Keep the last `depth` samples.
@@ -12,6 +20,15 @@ pub enum History {
 }
 
 /// Reliability policy.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::qos::{Qos, Reliability};
+/// // sensor data is sent once; the ROS default retransmits
+/// assert_eq!(Qos::sensor_data().reliability, Reliability::BestEffort);
+/// assert_eq!(Qos::reliable(1).reliability, Reliability::Reliable);
+/// assert!(Qos::sensor_data().to_rosbag2_yaml().contains("  reliability: best_effort\n"));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reliability {
     /// Retransmit until acknowledged.
@@ -21,6 +38,16 @@ pub enum Reliability {
 }
 
 /// Durability policy.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::qos::{Durability, Qos};
+/// // latched topics keep samples for late joiners
+/// let latched = Qos::transient_local(1);
+/// assert_eq!(latched.durability, Durability::TransientLocal);
+/// assert!(latched.to_rosbag2_yaml().contains("  durability: transient_local\n"));
+/// assert_eq!(Qos::reliable(1).durability, Durability::Volatile);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Durability {
     /// Late joiners get nothing old.

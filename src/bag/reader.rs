@@ -7,6 +7,26 @@ use serde::de::DeserializeOwned;
 use super::BagError;
 
 /// One topic of a bag.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{BagReader, BagWriter, Qos, TopicInfo};
+/// use myolattice::interfaces::{RosMessage, std_msgs::Float64MultiArray};
+/// let dir = tempfile::tempdir().unwrap();
+/// let mut bag = BagWriter::create(dir.path().join("b")).unwrap();
+/// let t = bag.add_topic_for::<Float64MultiArray>("/x", &Qos::reliable(10)).unwrap();
+/// for ns in [10, 20, 30] {
+///     bag.write(t, ns, &Float64MultiArray::default()).unwrap();
+/// }
+/// bag.finish().unwrap();
+/// let topics = BagReader::open(dir.path().join("b")).unwrap().topics().unwrap();
+/// assert_eq!(topics, [TopicInfo {
+///     name: "/x".into(),
+///     type_name: Float64MultiArray::TYPE_NAME.into(),
+///     encoding: "cdr".into(),
+///     count: 3,
+/// }]);
+/// ```
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TopicInfo {
     /// Topic name.
@@ -20,6 +40,23 @@ pub struct TopicInfo {
 }
 
 /// One raw message.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{decode_cdr, BagReader, BagWriter, Qos};
+/// use myolattice::interfaces::{cdr_payload_header, std_msgs::Float64MultiArray};
+/// let dir = tempfile::tempdir().unwrap();
+/// let mut bag = BagWriter::create(dir.path().join("b")).unwrap();
+/// let t = bag.add_topic_for::<Float64MultiArray>("/x", &Qos::reliable(10)).unwrap();
+/// let msg = Float64MultiArray { data: vec![0.25, 0.75], ..Default::default() };
+/// bag.write(t, 42, &msg).unwrap();
+/// bag.finish().unwrap();
+/// let raw = BagReader::open(dir.path().join("b")).unwrap().raw("/x").unwrap();
+/// assert_eq!((raw[0].topic.as_str(), raw[0].log_time), ("/x", 42));
+/// // CDR with its encapsulation header, decoding to the message written
+/// assert!(raw[0].data.starts_with(&cdr_payload_header()));
+/// assert_eq!(decode_cdr::<Float64MultiArray>(&raw[0].data).unwrap(), msg);
+/// ```
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RawMessage {
     /// Topic name.
@@ -250,6 +287,19 @@ pub enum CdrDecodeError {
 ///
 /// # Failures
 /// [`CdrDecodeError`]: an unknown encapsulation header, or a body that is not an `M`.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::decode_cdr;
+/// // a float64 after the CDR header: 00 01 = little endian, 00 00 = big endian
+/// let x = 0.1_f64;
+/// let le = [&[0u8, 1, 0, 0][..], &x.to_le_bytes()[..]].concat();
+/// let be = [&[0u8, 0, 0, 0][..], &x.to_be_bytes()[..]].concat();
+/// assert_eq!(decode_cdr::<f64>(&le).unwrap(), x);
+/// assert_eq!(decode_cdr::<f64>(&be).unwrap(), x);
+/// // a body too short for the type is an error, not a guess
+/// assert!(decode_cdr::<f64>(&le[..8]).is_err());
+/// ```
 pub fn decode_cdr<M: DeserializeOwned>(data: &[u8]) -> Result<M, CdrDecodeError> {
     match data {
         [0x00, 0x01, _, _, body @ ..] => {

@@ -48,6 +48,31 @@ pub mod topics {
 }
 
 /// Which topics a [`SimulationRecorder`] writes, and how.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{RecorderConfig, SimulationRecorder};
+/// use myolattice::mechanics::MuscleState;
+/// let config = RecorderConfig {
+///     namespace: "/leg".into(),
+///     every: 2,
+///     control_lattice: String::new(), // off
+///     fibre_states: String::new(),    // off
+///     ..RecorderConfig::default()
+/// };
+/// assert_eq!(config.resolve(&config.muscle_state), "/leg/muscle_state");
+/// let dir = tempfile::tempdir().unwrap();
+/// let mut rec = SimulationRecorder::create(dir.path().join("sim"), config, &["all".into()]).unwrap();
+/// for step in 1..=4 {
+///     let s = MuscleState { time: step as f64 * 1e-3, step, ..Default::default() };
+///     rec.record(&s, &[0.5]).unwrap();
+/// }
+/// let summary = rec.finish().unwrap();
+/// // every second step of four, on the namespaced topics; the topics turned off are absent
+/// assert_eq!(summary.topic_counts["/leg/muscle_state"], 2);
+/// assert_eq!(summary.topic_counts["/leg/activation"], 2);
+/// assert!(!summary.topic_counts.contains_key("/leg/control_lattice"));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecorderConfig {
     /// Node namespace (default `/`).
@@ -139,6 +164,19 @@ pub struct SimulationRecorder {
 }
 
 /// Stamp in ns of a simulation time (s), rounded to the nearest ns, never negative.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::recorder::stamp_ns;
+/// assert_eq!(stamp_ns(1.5, 0), 1_500_000_000);
+/// assert_eq!(stamp_ns(0.25, 7), 250_000_007);
+/// // rounded to the nearest nanosecond
+/// assert_eq!(stamp_ns(0.6e-9, 0), 1);
+/// assert_eq!(stamp_ns(0.4e-9, 0), 0);
+/// // negative and non-finite times stamp at the offset
+/// assert_eq!(stamp_ns(-2.0, 5), 5);
+/// assert_eq!(stamp_ns(f64::NAN, 5), 5);
+/// ```
 pub fn stamp_ns(time: f64, offset_ns: u64) -> u64 {
     let t = if time.is_finite() && time > 0.0 {
         (time * 1e9).round() as u64

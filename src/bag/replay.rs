@@ -8,6 +8,25 @@ use crate::interfaces::std_msgs::Float64MultiArray;
 use crate::interfaces::RosMessage;
 
 /// Time base of replayed messages.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{replay::TimeBase, ActivationTrack, BagReader, BagWriter, Qos};
+/// use myolattice::interfaces::myolattice::ActivationCommand;
+/// let dir = tempfile::tempdir().unwrap();
+/// let mut bag = BagWriter::create(dir.path().join("b")).unwrap();
+/// let t = bag.add_topic_for::<ActivationCommand>("/activation", &Qos::reliable(10)).unwrap();
+/// // commands at 2 s and 3 s of log time
+/// bag.write(t, 2_000_000_000, &ActivationCommand::uniform(0.1)).unwrap();
+/// bag.write(t, 3_000_000_000, &ActivationCommand::uniform(0.2)).unwrap();
+/// bag.finish().unwrap();
+/// let r = BagReader::open(dir.path().join("b")).unwrap();
+/// let times = |base| -> Vec<f64> {
+///     ActivationTrack::from_bag(&r, "/activation", base).unwrap().commands.iter().map(|c| c.time).collect()
+/// };
+/// assert_eq!(times(TimeBase::BagStart), [0.0, 1.0]);
+/// assert_eq!(times(TimeBase::Absolute), [2.0, 3.0]);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum TimeBase {
     /// t = 0 at the first message of the whole bag (any topic).
@@ -19,6 +38,23 @@ pub enum TimeBase {
 }
 
 /// One excitation command: time (s), group names (may be empty) and values.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{replay::{Command, TimeBase}, ActivationTrack, BagReader, BagWriter, Qos};
+/// use myolattice::interfaces::myolattice::ActivationCommand;
+/// let dir = tempfile::tempdir().unwrap();
+/// let mut bag = BagWriter::create(dir.path().join("b")).unwrap();
+/// let t = bag.add_topic_for::<ActivationCommand>("/activation", &Qos::reliable(10)).unwrap();
+/// let msg = ActivationCommand { group_names: vec!["lateral".into()], excitation: vec![0.4], ..Default::default() };
+/// bag.write(t, 500_000_000, &msg).unwrap();
+/// bag.finish().unwrap();
+/// let r = BagReader::open(dir.path().join("b")).unwrap();
+/// let track = ActivationTrack::from_bag(&r, "/activation", TimeBase::Absolute).unwrap();
+/// // the message's names and values, at its log time in seconds
+/// assert_eq!(track.commands, [Command { time: 0.5, names: vec!["lateral".into()], values: vec![0.4] }]);
+/// assert_eq!(track.end_time(), 0.5);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Command {
     /// Time the command takes effect (s, in the track's time base).
@@ -192,6 +228,25 @@ impl ActivationTrack {
 }
 
 /// A running replay of an [`ActivationTrack`] (see [`ActivationTrack::replay`]).
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{replay::Command, ActivationTrack};
+/// let cmd = |time, values: Vec<f64>| Command { time, names: vec![], values };
+/// let track = ActivationTrack::from_commands("/a", vec![cmd(0.2, vec![0.3, 1.5]), cmd(0.1, vec![-1.0])]);
+/// let groups = ["a".to_string(), "b".to_string()];
+/// let mut replay = track.replay(&groups).unwrap();
+/// assert_eq!(replay.current(), [0.0, 0.0]); // before the first command
+/// assert_eq!(replay.advance(0.05), [0.0, 0.0]);
+/// // commands sorted by time; values clamped to [0, 1]; zero-order hold between them
+/// assert_eq!(replay.advance(0.1), [0.0, 0.0]);
+/// assert_eq!(replay.advance(0.25), [0.3, 1.0]);
+/// let last = replay.advance(9.0).to_vec();
+/// assert_eq!(last, [0.3, 1.0]);
+/// // a command with 3 values for 2 groups is refused when the replay starts
+/// let bad = ActivationTrack::from_commands("/a", vec![cmd(0.0, vec![0.1; 3])]);
+/// assert!(bad.replay(&groups).unwrap_err().to_string().contains("3 values"));
+/// ```
 #[derive(Debug, Clone)]
 pub struct ActivationReplay<'a> {
     track: &'a ActivationTrack,
@@ -240,6 +295,29 @@ impl ActivationReplay<'_> {
 /// channels, row-major, labels of `dim[1]` ignored) the block has several
 /// channels; otherwise one channel. `sample_rate = None` infers the rate from
 /// the log times (samples before the last message / time span).
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{emg_from_bag, BagReader, BagWriter, Qos};
+/// use myolattice::interfaces::std_msgs::{Float64MultiArray, MultiArrayDimension, MultiArrayLayout};
+/// let dir = tempfile::tempdir().unwrap();
+/// let mut bag = BagWriter::create(dir.path().join("b")).unwrap();
+/// let t = bag.add_topic_for::<Float64MultiArray>("/emg", &Qos::sensor_data()).unwrap();
+/// // 2 channels x 4 samples per message (row-major), one message every 4 ms: 1 kHz
+/// let dim = |label: &str, size, stride| MultiArrayDimension { label: label.into(), size, stride };
+/// let layout = MultiArrayLayout { dim: vec![dim("samples", 4, 8), dim("channels", 2, 2)], data_offset: 0 };
+/// for k in 0..3u64 {
+///     let data = (0..8).map(|i| (k * 8 + i) as f64).collect();
+///     bag.write(t, k * 4_000_000, &Float64MultiArray { layout: layout.clone(), data }).unwrap();
+/// }
+/// bag.finish().unwrap();
+/// let emg = emg_from_bag(&BagReader::open(dir.path().join("b")).unwrap(), "/emg", None).unwrap();
+/// assert_eq!(emg.channels.len(), 2);
+/// assert_eq!(emg.channels[0].len(), 12);
+/// assert_eq!(&emg.channels[1][..3], [1.0, 3.0, 5.0]); // odd entries are channel 1
+/// // rate from the log times: 8 samples before the last message over 8 ms
+/// assert!((emg.sample_rate - 1000.0).abs() < 1e-9);
+/// ```
 pub fn emg_from_bag(
     reader: &BagReader,
     topic: &str,

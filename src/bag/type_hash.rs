@@ -10,6 +10,17 @@ use sha2::{Digest, Sha256};
 use crate::interfaces::MsgDef;
 
 /// Error from parsing a `.msg` definition for hashing.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::type_hash::{rihs01, TypeHashError};
+/// use myolattice::interfaces::MsgDef;
+/// // line 2 has a type but no field name
+/// let def = MsgDef { type_name: "demo/msg/Bad", definition: "float64 x\nint32\n", dependencies: &[] };
+/// let e: TypeHashError = rihs01(&def).unwrap_err();
+/// assert_eq!((e.type_name.as_str(), e.line), ("demo/msg/Bad", 2));
+/// assert!(e.to_string().starts_with("demo/msg/Bad: line 2: "));
+/// ```
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{type_name}: line {line}: {message}")]
 pub struct TypeHashError {

@@ -44,6 +44,54 @@ const RESERVE_STEP: u64 = 64 * 1024;
 /// The sink starts empty at position 0. `Read` and `set_len` are used only
 /// after a failed write, to cut the file back to its last complete chunk and
 /// index the chunks kept.
+///
+/// # Examples
+/// ```
+/// use std::cell::Cell;
+/// use std::fs::File;
+/// use std::io::{self, Read, Seek, SeekFrom, Write};
+/// use std::rc::Rc;
+/// use myolattice::bag::{BagReader, BagSink, BagWriter, Qos};
+/// use myolattice::interfaces::std_msgs::Float64MultiArray;
+///
+/// /// A file that counts the bytes written to it.
+/// struct Counted { file: File, written: Rc<Cell<u64>> }
+/// impl Read for Counted {
+///     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> { self.file.read(buf) }
+/// }
+/// impl Write for Counted {
+///     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+///         let n = self.file.write(buf)?;
+///         self.written.set(self.written.get() + n as u64);
+///         Ok(n)
+///     }
+///     fn flush(&mut self) -> io::Result<()> { self.file.flush() }
+/// }
+/// impl Seek for Counted {
+///     fn seek(&mut self, pos: SeekFrom) -> io::Result<u64> { self.file.seek(pos) }
+/// }
+/// impl BagSink for Counted {
+///     fn set_len(&mut self, len: u64) -> io::Result<()> { self.file.set_len(len) }
+///     fn sync_all(&mut self) -> io::Result<()> { self.file.sync_all() }
+/// }
+///
+/// let dir = tempfile::tempdir().unwrap();
+/// let written = Rc::new(Cell::new(0));
+/// let w = written.clone();
+/// let mut bag = BagWriter::create_with_sink(dir.path().join("b"), |path| {
+///     let file = File::options().read(true).write(true).create_new(true).open(path)?;
+///     Ok(Counted { file, written: w })
+/// })
+/// .unwrap();
+/// let t = bag.add_topic_for::<Float64MultiArray>("/x", &Qos::reliable(10)).unwrap();
+/// bag.write(t, 1, &Float64MultiArray { data: vec![2.0], ..Default::default() }).unwrap();
+/// let summary = bag.finish().unwrap();
+/// // every byte of the MCAP file went through the sink, and the bag reads back
+/// let len = std::fs::metadata(&summary.mcap_path).unwrap().len();
+/// assert!(len > 0 && written.get() >= len);
+/// let back: Vec<(u64, Float64MultiArray)> = BagReader::open(dir.path().join("b")).unwrap().decode("/x").unwrap();
+/// assert_eq!(back[0].1.data, [2.0]);
+/// ```
 pub trait BagSink: Read + Write + Seek {
     /// Truncate (or extend) to `len` bytes, like [`File::set_len`].
     fn set_len(&mut self, len: u64) -> io::Result<()>;
@@ -93,6 +141,21 @@ impl<S: Seek> Seek for Tracked<S> {
 }
 
 /// Handle of a topic added with [`BagWriter::add_topic`].
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{BagError, BagWriter, Qos};
+/// use myolattice::interfaces::{myolattice::ActivationCommand, std_msgs::Float64MultiArray};
+/// let dir = tempfile::tempdir().unwrap();
+/// let mut bag = BagWriter::create(dir.path().join("b")).unwrap();
+/// let a = bag.add_topic_for::<Float64MultiArray>("/a", &Qos::reliable(10)).unwrap();
+/// let b = bag.add_topic_for::<Float64MultiArray>("/b", &Qos::reliable(10)).unwrap();
+/// assert_ne!(a, b);
+/// // adding a topic again with its type gives the same handle; another type is an error
+/// assert_eq!(bag.add_topic_for::<Float64MultiArray>("/a", &Qos::reliable(10)).unwrap(), a);
+/// let e = bag.add_topic_for::<ActivationCommand>("/a", &Qos::reliable(10)).unwrap_err();
+/// assert!(matches!(e, BagError::TopicType { ref topic, .. } if topic == "/a"));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct TopicId(pub(crate) usize);
 
@@ -142,6 +205,26 @@ struct ChunkFound {
 }
 
 /// What a finished bag holds.
+///
+/// # Examples
+/// ```
+/// use myolattice::bag::{BagWriter, Qos};
+/// use myolattice::interfaces::std_msgs::Float64MultiArray;
+/// let dir = tempfile::tempdir().unwrap();
+/// let mut bag = BagWriter::create(dir.path().join("b")).unwrap();
+/// let a = bag.add_topic_for::<Float64MultiArray>("/a", &Qos::reliable(10)).unwrap();
+/// let b = bag.add_topic_for::<Float64MultiArray>("/b", &Qos::sensor_data()).unwrap();
+/// let m = Float64MultiArray::default();
+/// for (t, ns) in [(a, 300), (b, 100), (a, 700)] {
+///     bag.write(t, ns, &m).unwrap();
+/// }
+/// let s = bag.finish().unwrap();
+/// assert_eq!((s.topic_counts["/a"], s.topic_counts["/b"]), (2, 1));
+/// assert_eq!(s.message_count, s.topic_counts.values().sum::<u64>());
+/// // earliest and latest log time, whatever the write order
+/// assert_eq!((s.start_ns, s.end_ns), (100, 700));
+/// assert_eq!(s.mcap_path, s.dir.join("b_0.mcap"));
+/// ```
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BagSummary {
     /// The bag folder.
