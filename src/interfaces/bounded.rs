@@ -57,6 +57,27 @@ impl Visitor<'_> for StrVisitor {
 }
 
 /// A string of at most [`MAX_STRING_BYTES`] bytes.
+///
+/// Use it as `#[serde(deserialize_with = "...::bounded::string")]`.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::bounded::{self, MAX_STRING_BYTES};
+/// use serde::{Deserialize, Serialize};
+/// #[derive(Serialize, Deserialize)]
+/// struct Named {
+///     #[serde(deserialize_with = "bounded::string")]
+///     name: String,
+/// }
+/// let enc = |n: usize| {
+///     cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&Named { name: "x".repeat(n) }).unwrap()
+/// };
+/// let dec = |b: &[u8]| cdr_encoding::from_bytes::<Named, byteorder::LittleEndian>(b);
+/// // Exactly at the cap decodes; one byte more is refused.
+/// assert_eq!(dec(&enc(MAX_STRING_BYTES)).unwrap().0.name.len(), MAX_STRING_BYTES);
+/// assert!(dec(&enc(MAX_STRING_BYTES + 1)).is_err());
+/// ```
 pub fn string<'de, D: Deserializer<'de>>(d: D) -> Result<String, D::Error> {
     d.deserialize_string(StrVisitor)
 }
@@ -95,11 +116,51 @@ impl<'de, T: Deserialize<'de>> Visitor<'de> for SeqVisitor<T> {
 }
 
 /// A sequence of at most [`MAX_SEQUENCE_LEN`] elements.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::bounded::{self, MAX_SEQUENCE_LEN};
+/// use serde::{Deserialize, Serialize};
+/// #[derive(Serialize, Deserialize)]
+/// struct Samples {
+///     #[serde(deserialize_with = "bounded::seq")]
+///     v: Vec<u8>,
+/// }
+/// let enc = |n: usize| {
+///     cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&Samples { v: vec![7; n] }).unwrap()
+/// };
+/// let dec = |b: &[u8]| cdr_encoding::from_bytes::<Samples, byteorder::LittleEndian>(b);
+/// let (at_cap, _) = dec(&enc(MAX_SEQUENCE_LEN)).unwrap();
+/// assert!(at_cap.v.len() == MAX_SEQUENCE_LEN && at_cap.v.iter().all(|&x| x == 7));
+/// assert!(dec(&enc(MAX_SEQUENCE_LEN + 1)).is_err());
+/// ```
 pub fn seq<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Vec<T>, D::Error> {
     d.deserialize_seq(SeqVisitor::<T>(PhantomData, MAX_SEQUENCE_LEN))
 }
 
 /// A sequence of at most [`MAX_STRINGS`] strings of at most [`MAX_STRING_BYTES`] bytes.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::bounded::{self, MAX_STRINGS, MAX_STRING_BYTES};
+/// use serde::{Deserialize, Serialize};
+/// #[derive(Serialize, Deserialize)]
+/// struct Names {
+///     #[serde(deserialize_with = "bounded::strings")]
+///     names: Vec<String>,
+/// }
+/// let enc = |names: Vec<String>| {
+///     cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&Names { names }).unwrap()
+/// };
+/// let dec = |b: &[u8]| cdr_encoding::from_bytes::<Names, byteorder::LittleEndian>(b);
+/// let ok = vec!["soleus".to_string(); MAX_STRINGS];
+/// assert_eq!(dec(&enc(ok.clone())).unwrap().0.names, ok);
+/// // Too many elements, or one element too long: both refused.
+/// assert!(dec(&enc(vec![String::new(); MAX_STRINGS + 1])).is_err());
+/// assert!(dec(&enc(vec!["y".repeat(MAX_STRING_BYTES + 1)])).is_err());
+/// ```
 pub fn strings<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<String>, D::Error> {
     let v: Vec<BoundedString> =
         d.deserialize_seq(SeqVisitor::<BoundedString>(PhantomData, MAX_STRINGS))?;

@@ -26,6 +26,15 @@ pub const DURATION_DEF: MsgDef = MsgDef {
 /// let t = Time::from_secs_f64(1.25);
 /// assert_eq!((t.sec, t.nanosec), (1, 250_000_000));
 /// assert_eq!(t.as_nanos(), 1_250_000_000);
+/// // Negative times keep nanosec in [0, 1e9): -0.25 s is -1 s + 0.75 s.
+/// let n = Time::from_nanos(-250_000_000);
+/// assert_eq!((n.sec, n.nanosec), (-1, 750_000_000));
+/// assert_eq!(n.as_nanos(), -250_000_000);
+/// // CDR: int32 + uint32, 8 bytes, and the round trip is exact.
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&t).unwrap();
+/// assert_eq!(bytes.len(), 8);
+/// let (back, _) = cdr_encoding::from_bytes::<Time, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, t);
 /// ```
 #[derive(
     Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
@@ -83,6 +92,19 @@ impl Time {
 }
 
 /// `builtin_interfaces/msg/Duration`: a signed time span.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{builtin_interfaces::Duration, RosMessage};
+/// let d = Duration::from_secs_f64(2.5e-3);
+/// assert_eq!((d.sec, d.nanosec), (0, 2_500_000));
+/// assert_eq!(Duration::from_secs_f64(f64::NAN), Duration::default());
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&d).unwrap();
+/// let (back, _) = cdr_encoding::from_bytes::<Duration, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, d);
+/// assert_eq!(Duration::TYPE_NAME, "builtin_interfaces/msg/Duration");
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Duration {
     /// Whole seconds (s).

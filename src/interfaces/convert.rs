@@ -24,11 +24,41 @@ fn u32_of(n: usize) -> u32 {
 }
 
 /// Tendon force of a state: the magnitude of the net insertion force (N); 0 if not finite.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{myolattice::MuscleState, tendon_force, builtin_interfaces::Time};
+/// use myolattice::mechanics::MuscleState as SimState;
+/// let mut s = SimState::default();
+/// s.force = nalgebra::Vector3::new(3.0, 4.0, 12.0); // a 3-4-5 then 5-12-13 triangle
+/// assert_eq!(tendon_force(&s), 13.0);
+/// // The published MuscleState carries the same figure.
+/// let msg = MuscleState::from_state(&s, Time::default(), "soleus");
+/// assert_eq!(msg.tendon_force, tendon_force(&s));
+/// // Never NaN on the wire.
+/// s.force.x = f64::NAN;
+/// assert_eq!(tendon_force(&s), 0.0);
+/// ```
 pub fn tendon_force(state: &SimState) -> f64 {
     fin(state.force.norm())
 }
 
 /// Mean excitation over all fibres (0 when there are none).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::mean_excitation;
+/// use myolattice::mechanics::{FibreState, MuscleState};
+/// let mut s = MuscleState::default();
+/// assert_eq!(mean_excitation(&s), 0.0); // no fibres
+/// s.fibres = [0.25, 0.5, 1.0]
+///     .iter()
+///     .map(|&e| FibreState { excitation: e, ..Default::default() })
+///     .collect();
+/// assert!((mean_excitation(&s) - 1.75 / 3.0).abs() < 1e-15);
+/// ```
 pub fn mean_excitation(state: &SimState) -> f64 {
     if state.fibres.is_empty() {
         return 0.0;
@@ -37,6 +67,22 @@ pub fn mean_excitation(state: &SimState) -> f64 {
 }
 
 /// Mean activation over all fibres (0 when there are none).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{builtin_interfaces::Time, mean_activation, myolattice::FibreStates};
+/// use myolattice::mechanics::{FibreState, MuscleState};
+/// let mut s = MuscleState::default();
+/// s.fibres = (1..=4)
+///     .map(|i| FibreState { activation: 0.1 * i as f64, ..Default::default() })
+///     .collect();
+/// // The mean of the per-fibre array published in FibreStates.
+/// let fs = FibreStates::from_state(&s, Time::default(), "m");
+/// let mean = fs.activation.iter().sum::<f64>() / fs.activation.len() as f64;
+/// assert!((mean_activation(&s) - mean).abs() < 1e-15);
+/// assert!((mean_activation(&s) - 0.25).abs() < 1e-15);
+/// ```
 pub fn mean_activation(state: &SimState) -> f64 {
     if state.fibres.is_empty() {
         return 0.0;

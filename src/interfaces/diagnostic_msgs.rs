@@ -23,7 +23,20 @@ pub const DIAGNOSTIC_ARRAY_DEF: MsgDef = MsgDef {
     dependencies: &[&HEADER_DEF, &DIAGNOSTIC_STATUS_DEF],
 };
 
-/// `diagnostic_msgs/msg/KeyValue`.
+/// `diagnostic_msgs/msg/KeyValue`: one named detail of a [`DiagnosticStatus`].
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::diagnostic_msgs::KeyValue;
+/// let kv = KeyValue::new("step_time_us", 125);
+/// assert_eq!((kv.key.as_str(), kv.value.as_str()), ("step_time_us", "125"));
+/// // CDR: two strings, each a u32 length (including the NUL) then the bytes.
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&kv).unwrap();
+/// assert_eq!(&bytes[..4], &(("step_time_us".len() + 1) as u32).to_le_bytes());
+/// let (back, _) = cdr_encoding::from_bytes::<KeyValue, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, kv);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct KeyValue {
     /// Key.
@@ -42,7 +55,26 @@ impl KeyValue {
     }
 }
 
-/// `diagnostic_msgs/msg/DiagnosticStatus`.
+/// `diagnostic_msgs/msg/DiagnosticStatus`: the state of one component.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::diagnostic_msgs::{DiagnosticStatus, KeyValue};
+/// let st = DiagnosticStatus {
+///     level: DiagnosticStatus::WARN,
+///     name: "myolattice: step".into(),
+///     message: "slow".into(),
+///     values: vec![KeyValue::new("overruns", 3)],
+///     ..Default::default()
+/// };
+/// assert!(DiagnosticStatus::OK < st.level && st.level < DiagnosticStatus::ERROR);
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&st).unwrap();
+/// assert_eq!(bytes[0], DiagnosticStatus::WARN); // `byte level` is the first field
+/// let (back, _) =
+///     cdr_encoding::from_bytes::<DiagnosticStatus, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, st);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct DiagnosticStatus {
     /// Level: [`DiagnosticStatus::OK`], `WARN`, `ERROR` or `STALE`.
@@ -69,6 +101,26 @@ impl DiagnosticStatus {
 }
 
 /// `diagnostic_msgs/msg/DiagnosticArray`: what the node publishes on `/diagnostics`.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{diagnostic_msgs::*, RosMessage};
+/// let arr = DiagnosticArray {
+///     status: vec![DiagnosticStatus::default(); 2],
+///     ..Default::default()
+/// };
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&arr).unwrap();
+/// let (back, _) =
+///     cdr_encoding::from_bytes::<DiagnosticArray, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, arr);
+/// // The schema embeds each dependency once, depth first.
+/// let schema = DiagnosticArray::schema_text();
+/// for dep in ["std_msgs/msg/Header", "diagnostic_msgs/msg/DiagnosticStatus",
+///             "diagnostic_msgs/msg/KeyValue"] {
+///     assert_eq!(schema.matches(&format!("\nMSG: {dep}\n")).count(), 1);
+/// }
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct DiagnosticArray {
     /// Stamp.

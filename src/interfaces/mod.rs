@@ -61,11 +61,40 @@ pub const SCHEMA_SEPARATOR: &str =
 
 /// The 4-byte CDR encapsulation header (little endian, plain CDR / XCDR1) that
 /// precedes every serialized ROS 2 message in a bag or on the wire.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{cdr_payload_header, geometry_msgs::Point};
+/// let p = Point { x: 1.0, y: 2.0, z: 3.0 };
+/// let mut payload = cdr_payload_header().to_vec();
+/// payload.extend(cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&p).unwrap());
+/// // Representation id 0x0001 = CDR_LE, options 0.
+/// assert_eq!(u16::from_be_bytes([payload[0], payload[1]]), 1);
+/// assert_eq!(payload.len(), 4 + 24);
+/// let (back, _) =
+///     cdr_encoding::from_bytes::<Point, byteorder::LittleEndian>(&payload[4..]).unwrap();
+/// assert_eq!(back, p);
+/// ```
 pub const fn cdr_payload_header() -> [u8; 4] {
     [0x00, 0x01, 0x00, 0x00]
 }
 
 /// Static description of one message type: its name, `.msg` text and direct dependencies.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{geometry_msgs::POSE_DEF, SCHEMA_SEPARATOR};
+/// assert_eq!((POSE_DEF.package(), POSE_DEF.name()), ("geometry_msgs", "Pose"));
+/// assert_eq!(POSE_DEF.dds_type_name(), "geometry_msgs::msg::dds_::Pose_");
+/// let deps: Vec<_> = POSE_DEF.all_dependencies().iter().map(|d| d.name()).collect();
+/// assert_eq!(deps, ["Point", "Quaternion"]);
+/// // One separator per dependency in the rosbag2 schema text.
+/// let schema = POSE_DEF.schema_text();
+/// assert_eq!(schema.matches(SCHEMA_SEPARATOR).count(), deps.len());
+/// assert!(schema.starts_with(POSE_DEF.definition));
+/// ```
 #[derive(Debug, Clone, Copy)]
 pub struct MsgDef {
     /// ROS type name, `pkg/msg/Type`.
@@ -125,6 +154,25 @@ impl MsgDef {
 }
 
 /// A ROS 2 message type: serde struct in `.msg` field order plus its definition.
+///
+/// Implemented by every message in this module; generic code can encode any of them.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{cdr_payload_header, RosMessage};
+/// use myolattice::interfaces::{rosgraph_msgs::Clock, std_msgs::ColorRGBA};
+/// // A generic rosbag2-style encode/decode through the trait bounds.
+/// fn round_trip<M: RosMessage + PartialEq + std::fmt::Debug>(m: &M) -> M {
+///     let mut bytes = cdr_payload_header().to_vec();
+///     bytes.extend(cdr_encoding::to_vec::<_, byteorder::LittleEndian>(m).unwrap());
+///     cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(&bytes[4..]).unwrap().0
+/// }
+/// let c = ColorRGBA { r: 1.0, g: 0.5, b: 0.0, a: 1.0 };
+/// assert_eq!(round_trip(&c), c);
+/// assert_eq!(round_trip(&Clock::default()), Clock::default());
+/// assert_eq!(Clock::TYPE_NAME, Clock::DEF.type_name);
+/// ```
 pub trait RosMessage: Serialize + DeserializeOwned + Default + Clone + Send + 'static {
     /// The type's static description.
     const DEF: &'static MsgDef;
@@ -143,6 +191,21 @@ pub trait RosMessage: Serialize + DeserializeOwned + Default + Clone + Send + 's
 }
 
 /// Every message type defined in this module, for tools that list or check them.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::all_message_defs;
+/// let defs = all_message_defs();
+/// // Names are unique, and every dependency is itself listed.
+/// let names: std::collections::BTreeSet<_> = defs.iter().map(|d| d.type_name).collect();
+/// assert_eq!(names.len(), defs.len());
+/// for d in &defs {
+///     for dep in d.all_dependencies() {
+///         assert!(names.contains(dep.type_name), "{} needs {}", d.type_name, dep.type_name);
+///     }
+/// }
+/// ```
 pub fn all_message_defs() -> Vec<&'static MsgDef> {
     vec![
         &builtin_interfaces::TIME_DEF,

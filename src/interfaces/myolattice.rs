@@ -75,6 +75,27 @@ impl ActivationCommand {
 }
 
 /// `myolattice/msg/ControlLattice`: the deformed control lattice.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{builtin_interfaces::Time, myolattice::ControlLattice};
+/// use myolattice::mechanics::MuscleState;
+/// let mut s = MuscleState::default();
+/// s.lattice_size = [2, 2, 1];
+/// s.degrees = [1, 1, 0];
+/// s.control_points = (0..4)
+///     .map(|n| nalgebra::Vector3::new((n % 2) as f64, (n / 2) as f64, 0.0))
+///     .collect();
+/// let m = ControlLattice::from_state(&s, Time::default(), "soleus");
+/// // One point per lattice node, index i + n_u * j.
+/// assert_eq!(m.points.len() as u32, m.sizes.iter().product::<u32>());
+/// assert_eq!((m.points[1 + 2 * 1].x, m.points[1 + 2 * 1].y), (1.0, 1.0));
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&m).unwrap();
+/// let (back, _) =
+///     cdr_encoding::from_bytes::<ControlLattice, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, m);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ControlLattice {
     /// stamp: simulation time of the step; frame_id: model frame.
@@ -88,6 +109,28 @@ pub struct ControlLattice {
 }
 
 /// `myolattice/msg/FibreStates`: per-fibre arrays, one entry per fibre.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{builtin_interfaces::Time, myolattice::FibreStates};
+/// use myolattice::mechanics::{FibreState, MuscleState};
+/// let mut s = MuscleState::default();
+/// s.fibres = vec![
+///     FibreState { length: 0.04, pennation: 0.3, ..Default::default() },
+///     FibreState { length: f64::INFINITY, ..Default::default() },
+/// ];
+/// let mut m = FibreStates::from_state(&s, Time::default(), "soleus");
+/// assert_eq!(m.length, vec![0.04, 0.0]); // non-finite values are published as 0
+/// assert_eq!(m.pennation[0], 0.3);
+/// // Refilling reuses the buffers.
+/// let ptr = m.length.as_ptr();
+/// m.fill_from(&s, Time::default(), "soleus");
+/// assert_eq!(ptr, m.length.as_ptr());
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&m).unwrap();
+/// let (back, _) = cdr_encoding::from_bytes::<FibreStates, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, m);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct FibreStates {
     /// stamp: simulation time of the step; frame_id: model frame.
@@ -109,6 +152,26 @@ pub struct FibreStates {
 }
 
 /// `myolattice/msg/MuscleState`: whole-muscle state.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{builtin_interfaces::Time, myolattice::MuscleState, RosMessage};
+/// use myolattice::mechanics::MuscleState as SimState;
+/// let mut s = SimState::default();
+/// s.step = 40;
+/// s.time = 0.04;
+/// s.volume_error = f64::NAN;
+/// let m = MuscleState::from_state(&s, Time::from_secs_f64(s.time), "soleus");
+/// assert_eq!((m.step, m.time), (40, 0.04));
+/// assert_eq!(m.volume_error, 0.0); // no NaN is ever published
+/// assert_eq!(m.header.stamp.as_nanos(), 40_000_000);
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&m).unwrap();
+/// let (back, _) = cdr_encoding::from_bytes::<MuscleState, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, m);
+/// // The `.msg` file is embedded verbatim in the schema.
+/// assert!(MuscleState::schema_text().contains("float64 tendon_force"));
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MuscleState {
     /// stamp: simulation time of the step; frame_id: model frame.
@@ -140,6 +203,26 @@ pub struct MuscleState {
 }
 
 /// `myolattice/msg/ModelInfo`: model metadata (transient-local topic `model_info`).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{myolattice::ModelInfo, RosMessage};
+/// let info = ModelInfo {
+///     name: "soleus".into(),
+///     sizes: [4, 3, 3],
+///     degrees: [3, 2, 2],
+///     knots_u: vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0],
+///     group_names: vec!["medial".into(), "lateral".into()],
+///     ..Default::default()
+/// };
+/// // A clamped knot vector has n + p + 1 knots.
+/// assert_eq!(info.knots_u.len() as u32, info.sizes[0] + info.degrees[0] + 1);
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&info).unwrap();
+/// let (back, _) = cdr_encoding::from_bytes::<ModelInfo, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, info);
+/// assert_eq!(ModelInfo::TYPE_NAME, "myolattice/msg/ModelInfo");
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ModelInfo {
     /// stamp: time of publication; frame_id: model frame.
@@ -179,6 +262,21 @@ pub struct ModelInfo {
 }
 
 /// Request of service `myolattice/srv/Reset`.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::myolattice::{ResetRequest, RESET_SRV_TEXT};
+/// let req = ResetRequest { clear_excitation: true };
+/// // The request part of the .srv file (before `---`) declares the field.
+/// let request_text = RESET_SRV_TEXT.split("---").next().unwrap();
+/// assert!(request_text.contains("bool clear_excitation"));
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&req).unwrap();
+/// assert_eq!(bytes, [1]); // a CDR bool is one byte
+/// let (back, _) = cdr_encoding::from_bytes::<ResetRequest, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, req);
+/// assert_eq!(ResetRequest::SERVICE_TYPE_NAME, "myolattice/srv/Reset");
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ResetRequest {
     /// Also set every group's excitation command to 0.
@@ -186,6 +284,20 @@ pub struct ResetRequest {
 }
 
 /// Response of service `myolattice/srv/Reset`.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::myolattice::{ResetResponse, RESET_SRV_TEXT};
+/// let resp = ResetResponse { success: true, message: "reset".into() };
+/// let response_text = RESET_SRV_TEXT.split("---").nth(1).unwrap();
+/// assert!(response_text.contains("bool success") && response_text.contains("string message"));
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&resp).unwrap();
+/// // bool, padding to 4, u32 length 6 ("reset" + NUL), the bytes.
+/// assert_eq!(bytes.len(), 4 + 4 + 6);
+/// let (back, _) = cdr_encoding::from_bytes::<ResetResponse, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, resp);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ResetResponse {
     /// Whether the muscle was reset.

@@ -18,6 +18,21 @@ pub const JOINT_STATE_DEF: MsgDef = MsgDef {
 };
 
 /// `sensor_msgs/msg/CompressedImage` (only used empty, as Marker's texture).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::sensor_msgs::CompressedImage;
+/// let empty = CompressedImage::default();
+/// // Header (Time 8 + frame_id "" as u32 length 1 + NUL), format "" (4 + 1), data (u32 0).
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&empty).unwrap();
+/// assert_eq!(bytes.len(), 8 + 5 + 3 + 5 + 3 + 4);
+/// let img = CompressedImage { format: "png".into(), data: vec![0x89, b'P'], ..empty };
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&img).unwrap();
+/// let (back, _) =
+///     cdr_encoding::from_bytes::<CompressedImage, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, img);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct CompressedImage {
     /// Stamp and frame.
@@ -29,6 +44,26 @@ pub struct CompressedImage {
 }
 
 /// `sensor_msgs/msg/JointState`: joint positions (rad or m), velocities, efforts (N·m or N).
+///
+/// Decoding is bounded (see [`crate::interfaces::bounded`]).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{bounded::MAX_SEQUENCE_LEN, sensor_msgs::JointState};
+/// let js = JointState {
+///     name: vec!["ankle".into()],
+///     position: vec![-0.2],
+///     ..Default::default()
+/// };
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&js).unwrap();
+/// let (back, _) = cdr_encoding::from_bytes::<JointState, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, js);
+/// // A peer claiming more efforts than the cap is refused.
+/// let big = JointState { effort: vec![0.0; MAX_SEQUENCE_LEN + 1], ..js };
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&big).unwrap();
+/// assert!(cdr_encoding::from_bytes::<JointState, byteorder::LittleEndian>(&bytes).is_err());
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct JointState {
     /// Stamp and frame.

@@ -43,6 +43,11 @@ pub const FLOAT64_MULTI_ARRAY_DEF: MsgDef = MsgDef {
 /// use myolattice::interfaces::{builtin_interfaces::Time, std_msgs::Header};
 /// let h = Header::new(Time::from_secs_f64(0.5), "soleus");
 /// assert_eq!(h.frame_id, "soleus");
+/// // CDR: Time (8 bytes), then the frame as u32 length (with NUL) and bytes.
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&h).unwrap();
+/// assert_eq!(bytes.len(), 8 + 4 + "soleus".len() + 1);
+/// let (back, _) = cdr_encoding::from_bytes::<Header, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, h);
 /// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Header {
@@ -73,6 +78,19 @@ impl Header {
 }
 
 /// `std_msgs/msg/ColorRGBA`: a colour, each channel in [0, 1].
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::std_msgs::ColorRGBA;
+/// let red = ColorRGBA { r: 1.0, g: 0.0, b: 0.0, a: 0.8 };
+/// // CDR: four float32, 16 bytes.
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&red).unwrap();
+/// assert_eq!(bytes.len(), 16);
+/// assert_eq!(&bytes[12..], &0.8f32.to_le_bytes());
+/// let (back, _) = cdr_encoding::from_bytes::<ColorRGBA, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, red);
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ColorRGBA {
     /// Red, [0, 1].
@@ -85,7 +103,21 @@ pub struct ColorRGBA {
     pub a: f32,
 }
 
-/// `std_msgs/msg/MultiArrayDimension`.
+/// `std_msgs/msg/MultiArrayDimension`: one dimension of a multi-array layout.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::std_msgs::MultiArrayDimension;
+/// // A 3 x 4 row-major matrix: the outer stride is the element count.
+/// let rows = MultiArrayDimension { label: "rows".into(), size: 3, stride: 3 * 4 };
+/// let cols = MultiArrayDimension { label: "cols".into(), size: 4, stride: 4 };
+/// assert_eq!(rows.stride, rows.size * cols.stride);
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&rows).unwrap();
+/// let (back, _) =
+///     cdr_encoding::from_bytes::<MultiArrayDimension, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, rows);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MultiArrayDimension {
     /// Label of the dimension.
@@ -97,7 +129,24 @@ pub struct MultiArrayDimension {
     pub stride: u32,
 }
 
-/// `std_msgs/msg/MultiArrayLayout`.
+/// `std_msgs/msg/MultiArrayLayout`: the dimensions and offset of a multi-array.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::std_msgs::{MultiArrayDimension, MultiArrayLayout};
+/// let layout = MultiArrayLayout {
+///     dim: vec![MultiArrayDimension { label: "groups".into(), size: 2, stride: 2 }],
+///     data_offset: 1,
+/// };
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&layout).unwrap();
+/// let (back, _) =
+///     cdr_encoding::from_bytes::<MultiArrayLayout, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, layout);
+/// // An empty layout is a u32 0 (no dims) and a u32 offset.
+/// let empty = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&MultiArrayLayout::default());
+/// assert_eq!(empty.unwrap(), [0u8; 8]);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MultiArrayLayout {
     /// Dimensions, outermost first.
@@ -108,6 +157,20 @@ pub struct MultiArrayLayout {
 }
 
 /// `std_msgs/msg/Float64MultiArray`: the quick `ros2 topic pub` form of an activation command.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::std_msgs::Float64MultiArray;
+/// let m = Float64MultiArray { data: vec![0.2, 0.7], ..Default::default() };
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&m).unwrap();
+/// // layout (8 bytes), u32 count 2, then the doubles aligned to 8 at offset 16.
+/// assert_eq!(bytes.len(), 16 + 2 * 8);
+/// assert_eq!(&bytes[24..], &0.7f64.to_le_bytes());
+/// let (back, _) =
+///     cdr_encoding::from_bytes::<Float64MultiArray, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, m);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Float64MultiArray {
     /// Layout (ignored by the node except for data_offset).

@@ -50,7 +50,18 @@ pub const MARKER_ARRAY_DEF: MsgDef = MsgDef {
     dependencies: &[&MARKER_DEF],
 };
 
-/// `visualization_msgs/msg/UVCoordinate`.
+/// `visualization_msgs/msg/UVCoordinate`: a texture coordinate.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::visualization_msgs::UVCoordinate;
+/// let uv = UVCoordinate { u: 0.25, v: 1.0 };
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&uv).unwrap();
+/// assert_eq!(bytes.len(), 8); // two float32
+/// let (back, _) = cdr_encoding::from_bytes::<UVCoordinate, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, uv);
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct UVCoordinate {
     /// u.
@@ -59,7 +70,19 @@ pub struct UVCoordinate {
     pub v: f32,
 }
 
-/// `visualization_msgs/msg/MeshFile`.
+/// `visualization_msgs/msg/MeshFile`: a mesh embedded in a [`Marker`].
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::visualization_msgs::MeshFile;
+/// let mesh = MeshFile { filename: "a.stl".into(), data: b"solid a".to_vec() };
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&mesh).unwrap();
+/// // The byte sequence is the tail: u32 length then the bytes.
+/// assert!(bytes.ends_with(b"solid a"));
+/// let (back, _) = cdr_encoding::from_bytes::<MeshFile, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, mesh);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MeshFile {
     /// File name.
@@ -69,6 +92,26 @@ pub struct MeshFile {
 }
 
 /// `visualization_msgs/msg/Marker`: one RViz primitive.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::{geometry_msgs::Point, visualization_msgs::Marker, RosMessage};
+/// let fibre = Marker {
+///     ns: "fibres".into(),
+///     type_: Marker::LINE_STRIP,
+///     action: Marker::ADD,
+///     points: vec![Point::default(), Point { x: 0.0, y: 0.0, z: 0.05 }],
+///     ..Default::default()
+/// };
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&fibre).unwrap();
+/// let (back, _) = cdr_encoding::from_bytes::<Marker, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, fibre);
+/// // The constants match the ones declared in the `.msg` text.
+/// let def = Marker::DEF.definition;
+/// assert!(def.contains(&format!("int32 LINE_STRIP={}", Marker::LINE_STRIP)));
+/// assert!(def.contains(&format!("int32 DELETEALL={}", Marker::DELETEALL)));
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Marker {
     /// Stamp and frame.
@@ -149,7 +192,20 @@ impl Marker {
     pub const DELETEALL: i32 = 3;
 }
 
-/// `visualization_msgs/msg/MarkerArray`.
+/// `visualization_msgs/msg/MarkerArray`: the markers the node publishes together.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::interfaces::visualization_msgs::{Marker, MarkerArray};
+/// let clear = MarkerArray {
+///     markers: vec![Marker { action: Marker::DELETEALL, ..Default::default() }],
+/// };
+/// let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&clear).unwrap();
+/// assert_eq!(&bytes[..4], &1u32.to_le_bytes()); // sequence length first
+/// let (back, _) = cdr_encoding::from_bytes::<MarkerArray, byteorder::LittleEndian>(&bytes).unwrap();
+/// assert_eq!(back, clear);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MarkerArray {
     /// The markers.
