@@ -18,6 +18,22 @@ use std::path::PathBuf;
 use thiserror::Error;
 
 /// Errors reading, writing or validating a model.
+///
+/// # Examples
+/// ```
+/// use myolattice::model::{ModelError, MuscleModel};
+/// use myolattice::spline::BSplineSolid;
+/// use nalgebra::Vector3;
+/// let mut solid = BSplineSolid::from_box([4, 4, 4], [3, 3, 3], Vector3::zeros(), Vector3::repeat(0.05));
+/// // mirror x: the lattice becomes left-handed, det J < 0 everywhere
+/// for p in solid.points_mut() {
+///     p.x = -p.x;
+/// }
+/// let err = MuscleModel::new("mirrored", "posterior", solid).check_orientation("mirrored.yaml").unwrap_err();
+/// assert!(matches!(err, ModelError::Inverted { det, .. } if det < 0.0));
+/// let msg = err.to_string();
+/// assert!(msg.starts_with("mirrored.yaml:") && msg.contains("inverted"));
+/// ```
 #[derive(Debug, Error)]
 pub enum ModelError {
     /// The file could not be read or written.

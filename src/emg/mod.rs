@@ -24,6 +24,19 @@ use serde::{Deserialize, Serialize};
 use filter::{Kind, Sos};
 
 /// Errors of EMG processing and EMG files.
+///
+/// # Examples
+/// ```
+/// use myolattice::emg::{EmgError, EmgRecording};
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("emg.csv");
+/// std::fs::write(&path, "time,soleus\n0.000,0.1\n0.001,oops\n").unwrap();
+/// let err = EmgRecording::read_csv(&path, None, None).unwrap_err();
+/// // line 3 of the file (the header is line 1), column `soleus`
+/// assert!(matches!(&err, EmgError::Csv { row: 3, column, .. } if column == "soleus"));
+/// let msg = err.to_string();
+/// assert!(msg.contains("emg.csv") && msg.contains("row 3") && msg.contains("\"oops\""));
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum EmgError {
     /// A filter could not be designed from the given parameters.
@@ -61,6 +74,20 @@ pub enum EmgError {
 }
 
 /// How excitation is normalised.
+///
+/// # Examples
+/// ```
+/// use myolattice::emg::{process_offline, EmgConfig, Mvc};
+/// let fs = 1000.0;
+/// let burst: Vec<f64> = (0..1500).map(|n| (0.9 * n as f64).sin() * if n > 500 { 1.0 } else { 0.1 }).collect();
+/// let own = process_offline(&burst, &EmgConfig { mvc: Mvc::RecordingMax, ..EmgConfig::new(fs) }).unwrap();
+/// // a given MVC of twice the recording maximum halves every excitation
+/// let given = Mvc::Given(2.0 * own.mvc);
+/// let half = process_offline(&burst, &EmgConfig { mvc: given, ..EmgConfig::new(fs) }).unwrap();
+/// for (a, b) in own.excitation.iter().zip(&half.excitation) {
+///     assert!((0.5 * a - b).abs() < 1e-12);
+/// }
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Mvc {
@@ -199,6 +226,22 @@ impl EmgConfig {
 /// allocation. The high-pass starts in the steady state of the first sample
 /// (scipy: `sosfilt_zi(sos) * x[0]`), the envelope filter at rest. Non-finite input samples are replaced by 0 (and counted), so
 /// the output is always finite and in [0, 1].
+///
+/// # Examples
+/// ```
+/// use myolattice::emg::{EmgConfig, EmgError, EmgProcessor, Mvc};
+/// // online processing needs a given MVC: the recording maximum is refused, naming the field
+/// let err = EmgProcessor::new(&EmgConfig::new(1000.0)).unwrap_err();
+/// assert!(matches!(err, EmgError::Config { field: "mvc", .. }));
+/// let mut p = EmgProcessor::new(&EmgConfig { mvc: Mvc::Given(0.2), ..EmgConfig::new(1000.0) }).unwrap();
+/// // an electrode offset alone: the high-pass starts settled, so no excitation
+/// for _ in 0..2000 {
+///     assert!(p.process(0.7) < 1e-9);
+/// }
+/// // a non-finite sample is counted and replaced by 0; the output stays in [0, 1]
+/// let e = p.process(f64::NAN);
+/// assert!(p.rejected() == 1 && (0.0..=1.0).contains(&e));
+/// ```
 #[derive(Debug, Clone)]
 pub struct EmgProcessor {
     highpass: Sos,
@@ -316,6 +359,18 @@ impl EmgProcessor {
 }
 
 /// Result of [`process_offline`] for one channel.
+///
+/// # Examples
+/// ```
+/// use myolattice::emg::{process_offline, EmgConfig};
+/// let x: Vec<f64> = (0..2000).map(|n| (0.6 * n as f64).sin()).collect();
+/// let o = process_offline(&x, &EmgConfig::new(1000.0)).unwrap();
+/// assert_eq!((o.envelope.len(), o.excitation.len()), (x.len(), x.len()));
+/// // the recording maximum normalises: the largest excitation is 1
+/// let peak = o.excitation.iter().copied().fold(0.0, f64::max);
+/// assert!((peak - 1.0).abs() < 1e-15);
+/// assert_eq!(o.mvc, o.envelope.iter().copied().fold(0.0, f64::max));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct OfflineEmg {
     /// Envelope per input sample (EMG units).
@@ -330,6 +385,22 @@ pub struct OfflineEmg {
 ///
 /// With [`Mvc::RecordingMax`] the excitation is the envelope divided by its
 /// maximum over the recording (a silent recording gives all zeros).
+///
+/// # Examples
+/// ```
+/// use myolattice::emg::{process_offline, EmgConfig, EmgProcessor, Mvc};
+/// let cfg = EmgConfig { mvc: Mvc::Given(0.3), ..EmgConfig::new(2000.0) };
+/// let x: Vec<f64> = (0..3000).map(|n| 0.4 * (1.3 * n as f64).sin()).collect();
+/// let offline = process_offline(&x, &cfg).unwrap();
+/// // the same causal filters as the streaming processor, sample for sample
+/// let mut online = EmgProcessor::new(&cfg).unwrap();
+/// for (i, &s) in x.iter().enumerate() {
+///     assert_eq!(online.process(s), offline.excitation[i]);
+/// }
+/// // a silent recording normalised by its own maximum gives zeros
+/// let silent = process_offline(&[0.0; 100], &EmgConfig::new(2000.0)).unwrap();
+/// assert!(silent.excitation.iter().all(|&e| e == 0.0));
+/// ```
 pub fn process_offline(signal: &[f64], config: &EmgConfig) -> Result<OfflineEmg, EmgError> {
     let mut p = EmgProcessor::with_mvc(config, 1.0)?;
     let envelope: Vec<f64> = signal.iter().map(|&x| p.process_envelope(x)).collect();
@@ -351,6 +422,26 @@ pub fn process_offline(signal: &[f64], config: &EmgConfig) -> Result<OfflineEmg,
 }
 
 /// Raw EMG channels read from a CSV file.
+///
+/// # Examples
+/// ```
+/// use myolattice::emg::EmgRecording;
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("emg.csv");
+/// // 5 samples 0.5 ms apart: 2000 Hz from the time column
+/// let mut text = String::from("t,gastroc,soleus\n");
+/// for n in 0..5 {
+///     text.push_str(&format!("{},{},{}\n", n as f64 * 0.0005, n, -n));
+/// }
+/// std::fs::write(&path, text).unwrap();
+/// let rec = EmgRecording::read_csv(&path, None, None).unwrap();
+/// assert_eq!(rec.names, ["gastroc", "soleus"]); // the time column is not a channel
+/// assert!((rec.sample_rate - 2000.0).abs() < 1e-9);
+/// assert!((rec.duration() - 5.0 / 2000.0).abs() < 1e-12);
+/// // pick one channel by name
+/// let one = EmgRecording::read_csv(&path, Some(2000.0), Some(&["soleus".to_string()])).unwrap();
+/// assert_eq!(one.channels, vec![vec![0.0, -1.0, -2.0, -3.0, -4.0]]);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct EmgRecording {
     /// Channel names (CSV header).
@@ -511,6 +602,29 @@ impl EmgRecording {
 }
 
 /// Excitation per channel on a regular time grid, read by zero-order hold.
+///
+/// # Examples
+/// ```
+/// use myolattice::emg::ExcitationTrack;
+/// let track = ExcitationTrack {
+///     names: vec!["lateral".into(), "medial".into()],
+///     sample_rate: 10.0,
+///     start_time: 1.0,
+///     values: vec![vec![0.1, 0.2, 0.3], vec![0.9, 0.8, 0.7]],
+///     mvc: vec![1.0, 1.0],
+/// };
+/// assert!((track.duration() - 0.3).abs() < 1e-12);
+/// // zero-order hold: 0 before the start, the last sample at or before t, held at the end
+/// assert_eq!(track.at(0, 0.5), 0.0);
+/// assert_eq!(track.at(0, 1.15), 0.2);
+/// assert_eq!(track.at(1, 9.0), 0.7);
+/// // groups map to channels by name
+/// let groups = ["medial".to_string(), "lateral".to_string()];
+/// assert_eq!(track.group_map(&groups).unwrap(), vec![1, 0]);
+/// let mut out = [0.0; 2];
+/// track.groups_at(&groups, 1.0, &mut out).unwrap();
+/// assert_eq!(out, [0.9, 0.1]);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExcitationTrack {
     /// Channel names.
@@ -614,6 +728,28 @@ impl ExcitationTrack {
 /// `time` (s) and, per channel, `<name>_envelope` (EMG units) and
 /// `<name>_excitation` ([0, 1]); returns the MVC used per channel.
 /// (`myolattice emg IN.csv --rate HZ [--mvc X] -o OUT.csv`.)
+///
+/// # Examples
+/// ```
+/// use myolattice::emg::{write_excitation_csv, EmgConfig, EmgRecording};
+/// let rec = EmgRecording {
+///     names: vec!["soleus".into()],
+///     channels: vec![(0..400).map(|n| (0.7 * n as f64).sin()).collect()],
+///     sample_rate: 1000.0,
+/// };
+/// let dir = tempfile::tempdir().unwrap();
+/// let out = dir.path().join("excitation.csv");
+/// let mvc = write_excitation_csv(&rec, &EmgConfig::new(1000.0), &out).unwrap();
+/// let text = std::fs::read_to_string(&out).unwrap();
+/// let mut lines = text.lines();
+/// assert_eq!(lines.next(), Some("time,soleus_envelope,soleus_excitation"));
+/// assert_eq!(lines.count(), 400); // one row per sample
+/// // the MVC returned is the envelope maximum (the default normalisation)
+/// let max_env = text.lines().skip(1)
+///     .map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap())
+///     .fold(0.0, f64::max);
+/// assert_eq!(mvc, vec![max_env]);
+/// ```
 pub fn write_excitation_csv(
     recording: &EmgRecording,
     config: &EmgConfig,

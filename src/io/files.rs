@@ -54,6 +54,20 @@ pub fn check_regular_file(path: &Path, max: u64) -> io::Result<u64> {
 ///
 /// # Failures
 /// As [`check_regular_file`], or the read's own error.
+///
+/// # Examples
+/// ```
+/// use myolattice::io::files::read_text;
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("note.txt");
+/// std::fs::write(&path, "u runs along the fibres\n").unwrap();
+/// // a round trip of what was written
+/// assert_eq!(read_text(&path).unwrap(), "u runs along the fibres\n");
+/// // a directory is refused with InvalidInput, not read
+/// let err = read_text(dir.path()).unwrap_err();
+/// assert_eq!(err.kind(), std::io::ErrorKind::InvalidInput);
+/// assert!(err.to_string().contains("a directory"));
+/// ```
 pub fn read_text(path: &Path) -> io::Result<String> {
     check_regular_file(path, MAX_INPUT_BYTES)?;
     std::fs::read_to_string(path)

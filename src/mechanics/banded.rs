@@ -4,6 +4,32 @@ use nalgebra::Vector3;
 
 /// Cholesky factor L (A = L Lᵀ) of a symmetric positive definite banded matrix,
 /// stored by rows: `l[i * (bw + 1) + d] = L[i][i - d]`.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::banded::BandedCholesky;
+/// use nalgebra::Vector3;
+/// // tridiagonal A = tridiag(-1, 4, -1) of order 4, bandwidth 1: rows [A[i][i], A[i][i-1]]
+/// let n = 4;
+/// let a: Vec<f64> = (0..n).flat_map(|i| [4.0, if i == 0 { 0.0 } else { -1.0 }]).collect();
+/// let chol = BandedCholesky::factor(n, 1, &a).unwrap();
+/// assert_eq!(chol.len(), 4);
+/// // x known, b = A x, then solve back
+/// let x: Vec<Vector3<f64>> = (0..n).map(|i| Vector3::new(i as f64, 1.0, -2.0 * i as f64)).collect();
+/// let mut b: Vec<Vector3<f64>> = (0..n)
+///     .map(|i| {
+///         let mut r = x[i] * 4.0;
+///         if i > 0 { r -= x[i - 1]; }
+///         if i + 1 < n { r -= x[i + 1]; }
+///         r
+///     })
+///     .collect();
+/// chol.solve_in_place(&mut b);
+/// assert!(b.iter().zip(&x).all(|(got, want)| (got - want).norm() < 1e-14));
+/// // an indefinite matrix fails at the row whose pivot is not positive
+/// let bad = [1.0, 0.0, 1.0, 2.0]; // [[1, 2], [2, 1]]
+/// assert_eq!(BandedCholesky::factor(2, 1, &bad).unwrap_err(), 1);
+/// ```
 #[derive(Debug, Clone)]
 pub struct BandedCholesky {
     n: usize,

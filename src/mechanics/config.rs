@@ -10,6 +10,15 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// A configuration value out of range.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::MechanicsConfig;
+/// let err = MechanicsConfig::from_yaml_str("aponeurosis:\n  thickness: -0.001\n", "m.yaml").unwrap_err();
+/// assert_eq!(err.field, "aponeurosis.thickness");
+/// assert_eq!(err.value, "-0.001");
+/// assert_eq!(err.to_string(), "config field `aponeurosis.thickness` = -0.001: must be finite and > 0");
+/// ```
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error("config field `{field}` = {value}: {requirement}")]
 pub struct ConfigError {
@@ -24,6 +33,20 @@ pub struct ConfigError {
 /// Passive tissue between the fibres: the matrix (a nearly incompressible neo-Hookean solid
 /// integrated per lattice-cell corner) and, for the legacy configuration only, viscoelastic
 /// links between neighbouring spatial points.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{MechanicsConfig, TissueConfig};
+/// let t = TissueConfig::default();
+/// // nearly incompressible matrix: Poisson's ratio ν = (3K − 2μ) / (2(3K + μ)) close to ½
+/// let nu = (3.0 * t.bulk_modulus - 2.0 * t.shear_modulus) / (2.0 * (3.0 * t.bulk_modulus + t.shear_modulus));
+/// assert!((nu - 0.49975).abs() < 1e-5);
+/// // a YAML file changes only what it names; a negative modulus is refused by name
+/// let c = MechanicsConfig::from_yaml_str("tissue:\n  shear_modulus: 8000.0\n", "<memory>").unwrap();
+/// assert_eq!((c.tissue.shear_modulus, c.tissue.bulk_modulus), (8000.0, t.bulk_modulus));
+/// let err = MechanicsConfig::from_yaml_str("tissue:\n  shear_modulus: -1\n", "<memory>").unwrap_err();
+/// assert_eq!(err.field, "tissue.shear_modulus");
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TissueConfig {
@@ -60,6 +83,16 @@ impl Default for TissueConfig {
 }
 
 /// Volume preservation F = −k (V − V0) ∇V (the paper's Eq. 5), k = bulk modulus / V0.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::MechanicsConfig;
+/// let c = MechanicsConfig::from_yaml_str("volume:\n  enabled: false\n", "<memory>").unwrap();
+/// assert!(!c.volume.enabled && c.volume.bulk_modulus == 1e9); // the modulus keeps its default
+/// // beyond 1e12 Pa the value is taken for a typo
+/// let err = MechanicsConfig::from_yaml_str("volume:\n  bulk_modulus: 1.0e13\n", "<memory>").unwrap_err();
+/// assert_eq!(err.field, "volume.bulk_modulus");
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct VolumeConfig {
@@ -79,6 +112,16 @@ impl Default for VolumeConfig {
 }
 
 /// The aponeurosis: an elastic membrane on the model's aponeurosis faces.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{AponeurosisConfig, MechanicsConfig};
+/// let a = AponeurosisConfig::default();
+/// // membrane stiffness E·t (N/m) of the default sheet: 788 MPa × 1 mm
+/// assert!((a.youngs_modulus * a.thickness - 788e3).abs() < 1e-6);
+/// // an unknown key is refused rather than ignored
+/// assert!(MechanicsConfig::from_yaml_str("aponeurosis:\n  thicknes: 0.002\n", "<memory>").is_err());
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AponeurosisConfig {
@@ -167,6 +210,16 @@ impl OriginConfig {
 }
 
 /// How the insertion (the tendon edge of the insertion face) is held.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{InsertionMode, MechanicsConfig};
+/// // modes are written in snake case in a config file
+/// let c = MechanicsConfig::from_yaml_str("insertion:\n  mode: tendon\n", "<memory>").unwrap();
+/// assert_eq!(c.insertion.mode, InsertionMode::Tendon);
+/// assert_eq!(MechanicsConfig::default().insertion.mode, InsertionMode::Isometric);
+/// assert!(MechanicsConfig::from_yaml_str("insertion:\n  mode: Tendon\n", "<memory>").is_err());
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InsertionMode {
@@ -181,6 +234,19 @@ pub enum InsertionMode {
 }
 
 /// Boundary condition at the insertion.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{InsertionMode, MechanicsConfig};
+/// let yaml = "insertion:\n  mode: prescribed\n  trajectory: [[0.0, 0.0], [0.1, 0.004]]\n";
+/// let c = MechanicsConfig::from_yaml_str(yaml, "<memory>").unwrap();
+/// assert_eq!(c.insertion.mode, InsertionMode::Prescribed);
+/// // linear interpolation between the rows: half way in time, half the change
+/// assert!((c.length_change_at(0.05) - 0.002).abs() < 1e-15);
+/// // times must increase: the error names the row
+/// let bad = "insertion:\n  trajectory: [[0.1, 0.0], [0.1, 0.004]]\n";
+/// assert_eq!(MechanicsConfig::from_yaml_str(bad, "<memory>").unwrap_err().field, "insertion.trajectory[1]");
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InsertionConfig {
@@ -216,6 +282,18 @@ impl Default for InsertionConfig {
 }
 
 /// A group of fibres sharing one excitation, chosen by their (v, w) seed parameters.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::MechanicsConfig;
+/// let yaml = "groups:\n  - name: deep\n    w: [0.0, 0.5]\n  - name: superficial\n    w: [0.5, 1.0]\n";
+/// let c = MechanicsConfig::from_yaml_str(yaml, "<memory>").unwrap();
+/// assert_eq!(c.groups[1].name, "superficial");
+/// assert_eq!(c.groups[0].v, [0.0, 1.0]); // an omitted range is the whole unit interval
+/// // an empty range is refused, naming the group and the axis
+/// let bad = "groups:\n  - name: deep\n    w: [0.5, 0.5]\n";
+/// assert_eq!(MechanicsConfig::from_yaml_str(bad, "<memory>").unwrap_err().field, "groups[0].w");
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GroupConfig {

@@ -8,6 +8,17 @@ use super::muscle::{Muscle, StepError};
 use thiserror::Error;
 
 /// A thread pool could not be started.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{Stepper, StepperError};
+/// // the operating system refusing threads cannot be provoked portably; the message names
+/// // the thread count and the reason
+/// let e = StepperError { threads: 64, reason: "resource temporarily unavailable".into() };
+/// assert_eq!(e.to_string(), "cannot start 64 stepping threads: resource temporarily unavailable");
+/// // one thread runs inline and cannot fail that way
+/// assert_eq!(Stepper::new(1).map(|s| s.threads()).ok(), Some(1));
+/// ```
 #[derive(Debug, Error)]
 #[error("cannot start {threads} stepping threads: {reason}")]
 pub struct StepperError {

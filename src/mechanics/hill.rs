@@ -34,6 +34,15 @@
 use serde::{Deserialize, Serialize};
 
 /// Error for an invalid Hill-type or activation parameter.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{HillError, HillFibre, HillParameters};
+/// let bad = HillParameters { optimal_length: -0.04, ..Default::default() };
+/// let err = HillFibre::new(bad).unwrap_err();
+/// assert!(matches!(err, HillError::InvalidParameter { name: "optimal_length", value, .. } if value == -0.04));
+/// assert!(err.to_string().starts_with("invalid parameter `optimal_length` = -0.04"));
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum HillError {
     /// A parameter is out of its valid range (or not finite).

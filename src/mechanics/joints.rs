@@ -12,6 +12,22 @@
 use serde::{Deserialize, Serialize};
 
 /// One joint the muscle crosses.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::MechanicsConfig;
+/// let yaml = "joints:\n  - name: ankle\n    moment_arm: [0.05, -0.02]\n    valid_range: [-0.5, 0.5]\n";
+/// let c = MechanicsConfig::from_yaml_str(yaml, "<memory>").unwrap();
+/// let j = &c.joints[0];
+/// // R(θ) is the antiderivative of r(θ): check it by a central difference
+/// let (t, h) = (0.3, 1e-5);
+/// let dr = (j.shortening_at(t + h) - j.shortening_at(t - h)) / (2.0 * h);
+/// assert!((dr - j.moment_arm_at(t)).abs() < 1e-10);
+/// assert_eq!(j.shortening_at(0.0), 0.0);
+/// // a moment-arm coefficient over 1 m/radⁿ is refused, naming the joint and the coefficient
+/// let bad = "joints:\n  - name: ankle\n    moment_arm: [5.0]\n";
+/// assert_eq!(MechanicsConfig::from_yaml_str(bad, "<memory>").unwrap_err().field, "joints[0].moment_arm[0]");
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointConfig {

@@ -60,6 +60,26 @@ use thiserror::Error;
 type V3 = Vector3<f64>;
 
 /// Errors building or driving a [`Muscle`].
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{MechanicsConfig, MechanicsError, Muscle};
+/// use myolattice::model::{Face, MuscleModel};
+/// use myolattice::spline::BSplineSolid;
+/// use nalgebra::Vector3;
+/// let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.02, 0.04, 0.08));
+/// let mut model = MuscleModel::new("block", "posterior", solid);
+/// // the insertion must be the other fibre-end face
+/// model.insertion = Face::W1;
+/// let err = Muscle::new(&model, &MechanicsConfig::default()).unwrap_err();
+/// assert!(matches!(err, MechanicsError::AttachmentFaces { origin: Face::U0, insertion: Face::W1 }));
+/// assert!(err.to_string().contains("got U0 and W1"));
+/// // a bad configuration value comes through as the config error, naming the field
+/// model.insertion = Face::U1;
+/// let cfg = MechanicsConfig { dt: 0.5, ..Default::default() };
+/// let err = Muscle::new(&model, &cfg).unwrap_err();
+/// assert!(matches!(&err, MechanicsError::Config(e) if e.field == "dt"));
+/// ```
 #[derive(Debug, Error)]
 pub enum MechanicsError {
     /// A configuration value is out of range.

@@ -7,6 +7,17 @@ use serde::{Deserialize, Serialize};
 ///
 /// `repr(C)`: seven `f64` in this order, 56 bytes, so the shared-memory frame
 /// (`myolattice::shm`) stores it as it is.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::FibreState;
+/// // seven f64, no padding: the layout the shared-memory frame copies
+/// assert_eq!(std::mem::size_of::<FibreState>(), 7 * std::mem::size_of::<f64>());
+/// let f = FibreState { length: 0.04, active_force: 12.0, passive_force: 0.5, ..Default::default() };
+/// let total = f.active_force + f.passive_force;
+/// assert_eq!(total, 12.5);
+/// assert_eq!(FibreState::default().activation, 0.0);
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 #[repr(C)]
 pub struct FibreState {
@@ -30,6 +41,28 @@ pub struct FibreState {
 ///
 /// Buffers are sized once when the muscle is built and reused, so reading the
 /// state never allocates.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{MechanicsConfig, Muscle};
+/// use myolattice::model::MuscleModel;
+/// use myolattice::spline::BSplineSolid;
+/// use nalgebra::Vector3;
+/// let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.02, 0.04, 0.08));
+/// let mut m = Muscle::new(&MuscleModel::new("block", "posterior", solid), &MechanicsConfig::default()).unwrap();
+/// m.set_excitation(0.5);
+/// for _ in 0..3 {
+///     m.step().unwrap();
+/// }
+/// let s = m.state();
+/// assert_eq!(s.step, 3);
+/// assert!((s.time - 3.0 * m.dt()).abs() < 1e-15);
+/// assert_eq!(s.control_points.len(), s.lattice_size.iter().product::<usize>());
+/// assert_eq!(s.fibres.len(), m.fibre_count());
+/// assert!((s.volume_error - (s.volume - s.rest_volume) / s.rest_volume).abs() < 1e-12);
+/// // the rest volume of the box
+/// assert!((s.rest_volume / (0.02 * 0.04 * 0.08) - 1.0).abs() < 1e-9);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MuscleState {
     /// Number of completed steps since the last reset.

@@ -12,6 +12,20 @@ use nalgebra::Vector3;
 use thiserror::Error;
 
 /// Fitting failures.
+///
+/// # Examples
+/// ```
+/// use myolattice::spline::{fit_solid, FitError};
+/// use nalgebra::Vector3;
+/// // a sampling function that is undefined at the u = 0 face
+/// let err = fit_solid([4, 4, 4], [3, 3, 3], |u, v, w| Vector3::new(1.0 / u, v, w)).unwrap_err();
+/// assert!(matches!(err, FitError::NotFinite { at } if at[0] == 0.0));
+/// assert!(err.to_string().contains("(u,v,w)"));
+/// // too few control points along v for the degree: the error names the axis
+/// let err = fit_solid([4, 2, 4], [3, 3, 3], |u, v, w| Vector3::new(u, v, w)).unwrap_err();
+/// assert!(matches!(err, FitError::Solid(_)));
+/// assert!(err.to_string().starts_with("knot vector v"));
+/// ```
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum FitError {
     /// A 1-D collocation matrix is singular or too ill-conditioned.
@@ -36,6 +50,22 @@ pub enum FitError {
 const AXES: [char; 3] = ['u', 'v', 'w'];
 
 /// Dense 1-D collocation matrix `B[r][i] = N_i(params[r])`.
+///
+/// # Examples
+/// ```
+/// use myolattice::spline::{collocation_matrix, KnotVector};
+/// let kv = KnotVector::uniform(6, 3);
+/// let params = [0.0, 0.1, 0.45, 0.8, 1.0];
+/// let b = collocation_matrix(&kv, &params);
+/// assert_eq!((b.nrows(), b.ncols()), (5, 6));
+/// // each row is the basis at one parameter: a partition of unity
+/// for r in 0..b.nrows() {
+///     let sum: f64 = (0..b.ncols()).map(|c| b[(r, c)]).sum();
+///     assert!((sum - 1.0).abs() < 1e-14);
+/// }
+/// // clamped ends: N_0(0) = 1 and N_5(1) = 1
+/// assert_eq!((b[(0, 0)], b[(4, 5)]), (1.0, 1.0));
+/// ```
 pub fn collocation_matrix(kv: &KnotVector, params: &[f64]) -> Mat<f64> {
     let n = kv.control_count();
     let p = kv.degree();
@@ -50,6 +80,17 @@ pub fn collocation_matrix(kv: &KnotVector, params: &[f64]) -> Mat<f64> {
 }
 
 /// 2-norm condition number of a square matrix (ratio of extreme singular values).
+///
+/// # Examples
+/// ```
+/// use myolattice::spline::condition_number;
+/// use faer::Mat;
+/// // diagonal matrix: the ratio of its largest to smallest |entry|
+/// let d = Mat::<f64>::from_fn(3, 3, |r, c| if r == c { [2.0, -8.0, 0.5][r] } else { 0.0 });
+/// assert!((condition_number(&d) - 16.0).abs() < 1e-12);
+/// // a singular matrix has an infinite condition number
+/// assert!(condition_number(&Mat::<f64>::zeros(2, 2)).is_infinite());
+/// ```
 pub fn condition_number(m: &Mat<f64>) -> f64 {
     match m.singular_values() {
         Ok(s) if !s.is_empty() => {
@@ -70,6 +111,22 @@ pub fn condition_number(m: &Mat<f64>) -> f64 {
 ///
 /// # Failures
 /// [`FitError::IllConditioned`] if the solution is not finite.
+///
+/// # Examples
+/// ```
+/// use myolattice::spline::{solve_dense, FitError};
+/// use faer::Mat;
+/// use nalgebra::Vector3;
+/// let m = Mat::<f64>::from_fn(2, 2, |r, c| [[2.0, 1.0], [1.0, 3.0]][r][c]);
+/// let x = [Vector3::new(1.0, 0.0, -1.0), Vector3::new(0.5, 2.0, 4.0)];
+/// // right-hand side m·x, then solve back
+/// let rhs = [x[0] * 2.0 + x[1], x[0] + x[1] * 3.0];
+/// let got = solve_dense(&m, &rhs).unwrap();
+/// assert!((got[0] - x[0]).norm() < 1e-14 && (got[1] - x[1]).norm() < 1e-14);
+/// // a singular matrix is refused
+/// let zero = Mat::<f64>::zeros(2, 2);
+/// assert!(matches!(solve_dense(&zero, &rhs), Err(FitError::IllConditioned { .. })));
+/// ```
 pub fn solve_dense(m: &Mat<f64>, rhs: &[Vector3<f64>]) -> Result<Vec<Vector3<f64>>, FitError> {
     use faer::linalg::solvers::Solve;
     let n = rhs.len();
@@ -112,6 +169,18 @@ pub struct Collocation {
 }
 
 /// Diagnostics of a fit.
+///
+/// # Examples
+/// ```
+/// use myolattice::spline::fit_solid;
+/// use nalgebra::Vector3;
+/// let (_, report) = fit_solid([5, 4, 6], [3, 2, 3], |u, v, w| Vector3::new(u, v * v, w)).unwrap();
+/// // κ₂(B) is the product of the per-axis condition numbers
+/// let product: f64 = report.axis_condition.iter().product();
+/// assert!((report.condition_number - product).abs() <= 1e-12 * product);
+/// // the fit interpolates the samples
+/// assert!(report.max_sample_residual < 1e-12);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FitReport {
     /// κ₂(B) = product of the three 1-D condition numbers.
@@ -285,6 +354,19 @@ impl Collocation {
 ///
 /// # Failures
 /// See [`Collocation::new`] and [`Collocation::fit_solid`]; bad sizes give [`FitError::Solid`].
+///
+/// # Examples
+/// ```
+/// use myolattice::spline::fit_solid;
+/// use nalgebra::Vector3;
+/// // a quadratic map lies in the span of a degree-2 (and 3) basis: reproduced exactly
+/// let f = |u: f64, v: f64, w: f64| Vector3::new(u * u, u * v + w, 0.2 * w * w);
+/// let (solid, _) = fit_solid([4, 4, 5], [2, 2, 3], f).unwrap();
+/// assert_eq!(solid.size(), [4, 4, 5]);
+/// for &(u, v, w) in &[(0.1, 0.9, 0.5), (0.77, 0.3, 0.05)] {
+///     assert!((solid.eval(u, v, w) - f(u, v, w)).norm() < 1e-12);
+/// }
+/// ```
 pub fn fit_solid(
     size: [usize; 3],
     degrees: [usize; 3],
