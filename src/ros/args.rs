@@ -35,6 +35,20 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Errors of `--ros-args` parsing and name resolution.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::{RosArgs, RosArgsError};
+/// let parse = |argv: &[&str]| RosArgs::parse(argv.iter().map(|s| s.to_string()));
+/// // a flag without its value names the flag and its position
+/// let e = parse(&["out.csv", "--ros-args", "-p"]).unwrap_err();
+/// assert_eq!(e, RosArgsError::MissingValue { flag: "-p".into(), index: 2 });
+/// assert_eq!(e.to_string(), "--ros-args: '-p' needs a value (argument 2)");
+/// // a rule without := names the rule
+/// let e = parse(&["--ros-args", "-r", "activation"]).unwrap_err();
+/// assert!(matches!(e, RosArgsError::MalformedRule { kind: "remap", .. }));
+/// assert!(e.to_string().contains("'activation'"));
+/// ```
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum RosArgsError {
     /// A flag that needs a value came last.
@@ -88,6 +102,19 @@ pub enum RosArgsError {
 }
 
 /// A ROS parameter value (the types of `rcl_interfaces/msg/ParameterValue`).
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::ParamValue;
+/// // command-line values are YAML, as rcl reads them
+/// assert_eq!(ParamValue::parse_yaml("a", "true").unwrap(), ParamValue::Bool(true));
+/// assert_eq!(ParamValue::parse_yaml("a", "3").unwrap(), ParamValue::Integer(3));
+/// assert_eq!(ParamValue::parse_yaml("a", "[0.5, 1.5]").unwrap(), ParamValue::DoubleArray(vec![0.5, 1.5]));
+/// assert_eq!(ParamValue::parse_yaml("a", "soleus").unwrap().as_str(), Some("soleus"));
+/// // integers read as numbers too
+/// assert_eq!(ParamValue::Integer(2).as_f64(), Some(2.0));
+/// assert_eq!(ParamValue::Bool(true).as_f64(), None);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub enum ParamValue {
     /// bool.
@@ -211,6 +238,17 @@ impl std::fmt::Display for ParamValue {
 }
 
 /// One `-r [node:]from:=to` rule.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::{RemapRule, RosArgs};
+/// let argv = ["--ros-args", "-r", "other:activation:=/a", "-r", "myolattice:activation:=/b"];
+/// let ra = RosArgs::parse(argv.iter().map(|s| s.to_string())).unwrap();
+/// assert_eq!(ra.remaps[1], RemapRule { node: Some("myolattice".into()), from: "activation".into(), to: "/b".into() });
+/// // only the rule for this node applies
+/// let id = ra.node_identity("myolattice", "/").unwrap();
+/// assert_eq!(ra.resolve_topic("activation", &id).unwrap(), "/b");
+/// ```
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RemapRule {
     /// Node name the rule is limited to, if any.
@@ -222,6 +260,18 @@ pub struct RemapRule {
 }
 
 /// Where a parameter override came from, in order of appearance.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::{ParamSource, ParamValue, RosArgs};
+/// use std::path::PathBuf;
+/// let argv = ["--ros-args", "--params-file", "p.yaml", "-p", "dt:=0.001"];
+/// let ra = RosArgs::parse(argv.iter().map(|s| s.to_string())).unwrap();
+/// assert_eq!(ra.params, [
+///     ParamSource::File(PathBuf::from("p.yaml")),
+///     ParamSource::Rule { node: None, name: "dt".into(), value: ParamValue::Double(0.001) },
+/// ]);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub enum ParamSource {
     /// `-p [node:]name:=value`.
@@ -238,6 +288,18 @@ pub enum ParamSource {
 }
 
 /// Parsed `--ros-args` sections.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::RosArgs;
+/// let argv = ["model.yaml", "--ros-args", "--log-level", "debug", "--enclave", "/e", "--", "--steps", "10"];
+/// let (rest, ra) = RosArgs::split(argv.iter().map(|s| s.to_string())).unwrap();
+/// // the program's own arguments stay, in order, around the ROS section
+/// assert_eq!(rest, ["model.yaml", "--steps", "10"]);
+/// assert_eq!(ra.log_levels, ["debug"]);
+/// assert!(ra.ignored.iter().any(|a| a.contains("--enclave")));
+/// assert!(ra.remaps.is_empty() && ra.params.is_empty());
+/// ```
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RosArgs {
     /// Remap rules, in order.
@@ -253,6 +315,20 @@ pub struct RosArgs {
 }
 
 /// A node's final name and namespace after `__ns`/`__node` remaps.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::RosArgs;
+/// let argv = ["--ros-args", "-r", "__node:=soleus", "-r", "__ns:=/legs/left/"];
+/// let ra = RosArgs::parse(argv.iter().map(|s| s.to_string())).unwrap();
+/// let id = ra.node_identity("myolattice", "/").unwrap();
+/// // the namespace is normalised: absolute, no trailing slash
+/// assert_eq!((id.name.as_str(), id.namespace.as_str()), ("soleus", "/legs/left"));
+/// assert_eq!(id.fully_qualified(), "/legs/left/soleus");
+/// // no remaps: the defaults
+/// let none = RosArgs::default().node_identity("myolattice", "/").unwrap();
+/// assert_eq!(none.fully_qualified(), "/myolattice");
+/// ```
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct NodeIdentity {
     /// Base name, e.g. `myolattice`.
@@ -510,6 +586,16 @@ fn validate_absolute(name: &str) -> Result<(), RosArgsError> {
 }
 
 /// Expands a (relative, private `~` or absolute) name to a fully qualified one and validates it.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::{expand_name, NodeIdentity, RosArgsError};
+/// let node = NodeIdentity { name: "soleus".into(), namespace: "/leg".into() };
+/// assert_eq!(expand_name("muscle_state", &node).unwrap(), "/leg/muscle_state");
+/// assert_eq!(expand_name("~/lattice", &node).unwrap(), "/leg/soleus/lattice");
+/// assert_eq!(expand_name("/abs", &node).unwrap(), "/abs");
+/// assert!(matches!(expand_name("a//b", &node), Err(RosArgsError::InvalidName { .. })));
+/// ```
 pub fn expand_name(name: &str, node: &NodeIdentity) -> Result<String, RosArgsError> {
     let full = if let Some(rest) = name.strip_prefix('~') {
         let rest = rest.trim_start_matches('/');
@@ -530,6 +616,17 @@ pub fn expand_name(name: &str, node: &NodeIdentity) -> Result<String, RosArgsErr
 }
 
 /// Whether a params-file node key (`/**`, `/ns/*`, `node`) matches a fully qualified node name.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::node_key_matches;
+/// assert!(node_key_matches("/**", "/legs/left/soleus"));
+/// assert!(node_key_matches("/legs/*/soleus", "/legs/left/soleus"));
+/// assert!(node_key_matches("/legs/**", "/legs/left/soleus"));
+/// // `*` is one token, not several
+/// assert!(!node_key_matches("/legs/*", "/legs/left/soleus"));
+/// assert!(!node_key_matches("/arms/**", "/legs/left/soleus"));
+/// ```
 pub fn node_key_matches(key: &str, fqn: &str) -> bool {
     let key = if key.starts_with('/') {
         key.to_string()
@@ -567,6 +664,20 @@ pub fn node_key_matches(key: &str, fqn: &str) -> bool {
 }
 
 /// Parses params-file text for the node `fqn` (`/ns/name`); `origin` names the file in errors.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::{parse_params_yaml, ParamValue, RosArgsError};
+/// use std::path::Path;
+/// let text = "/**:\n  ros__parameters:\n    dt: 0.001\n    shm:\n      enabled: true\nother:\n  ros__parameters:\n    dt: 0.5\n";
+/// let mut p = parse_params_yaml(text, "/myolattice", Path::new("p.yaml")).unwrap();
+/// p.sort_by(|a, b| a.0.cmp(&b.0));
+/// // nested keys flattened with '.', the other node's section skipped
+/// assert_eq!(p, [("dt".to_string(), ParamValue::Double(0.001)), ("shm.enabled".to_string(), ParamValue::Bool(true))]);
+/// // an error names the file
+/// let e = parse_params_yaml("[1, 2", "/myolattice", Path::new("p.yaml")).unwrap_err();
+/// assert!(matches!(e, RosArgsError::ParamsFile { ref path, .. } if path == Path::new("p.yaml")));
+/// ```
 pub fn parse_params_yaml(
     text: &str,
     fqn: &str,
@@ -665,6 +776,20 @@ pub fn parse_params_yaml(
 }
 
 /// Reads a params file and returns the parameters that apply to node `fqn`.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::{read_params_file, ParamValue, RosArgs};
+/// let dir = tempfile::tempdir().unwrap();
+/// let file = dir.path().join("params.yaml");
+/// std::fs::write(&file, "myolattice:\n  ros__parameters:\n    state_rate: 250.0\n").unwrap();
+/// assert_eq!(read_params_file(&file, "/myolattice").unwrap(), [("state_rate".to_string(), ParamValue::Double(250.0))]);
+/// // the same file through --ros-args, with a later -p winning
+/// let argv = ["--ros-args", "--params-file", file.to_str().unwrap(), "-p", "state_rate:=100.0"];
+/// let ra = RosArgs::parse(argv.iter().map(|s| s.to_string())).unwrap();
+/// let id = ra.node_identity("myolattice", "/").unwrap();
+/// assert_eq!(ra.parameters_for(&id).unwrap()["state_rate"], ParamValue::Double(100.0));
+/// ```
 pub fn read_params_file(path: &Path, fqn: &str) -> Result<Vec<(String, ParamValue)>, RosArgsError> {
     let text = super::files::read_text(path).map_err(|e| RosArgsError::ParamsFile {
         path: path.to_path_buf(),

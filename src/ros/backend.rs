@@ -10,6 +10,22 @@ use crate::model::MuscleModel;
 use nalgebra::Vector3;
 
 /// Static facts about the simulated model, for `model_info` and the status line.
+///
+/// # Examples
+/// ```
+/// use myolattice::model::MuscleModel;
+/// use myolattice::ros::{BackendInfo, MuscleBackend, SyntheticMuscle};
+/// let model = MuscleModel::bundled_soleus();
+/// let m = SyntheticMuscle::from_model(model.clone(), "bundled:soleus".into(), 1e-3);
+/// let info: BackendInfo = m.info();
+/// assert_eq!(info.source, "bundled:soleus");
+/// // the knot vectors are the model's, and the rest length is the state's at rest
+/// for (k, kv) in info.knots.iter().zip(model.solid.knots()) {
+///     assert_eq!(k.as_slice(), kv.knots());
+/// }
+/// assert_eq!(info.rest_muscle_tendon_length, m.state().muscle_tendon_length);
+/// assert_eq!(info.aponeuroses.len(), model.aponeuroses.len());
+/// ```
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct BackendInfo {
     /// Model name.
@@ -31,6 +47,30 @@ pub struct BackendInfo {
 }
 
 /// A muscle the node can drive.
+///
+/// # Examples
+/// ```
+/// use myolattice::model::MuscleModel;
+/// use myolattice::ros::{BackendStepError, MuscleBackend, SyntheticMuscle};
+/// /// What the node loop does each step, for any backend.
+/// fn drive(m: &mut dyn MuscleBackend, e: f64, steps: usize) -> Result<f64, BackendStepError> {
+///     let all = vec![e; m.group_names().len()];
+///     m.set_group_excitations(&all)?;
+///     for _ in 0..steps {
+///         m.step()?;
+///     }
+///     Ok(m.state().time)
+/// }
+/// let mut m = SyntheticMuscle::from_model(MuscleModel::bundled_soleus(), "bundled:soleus".into(), 1e-3);
+/// let t = drive(&mut m, 1.0, 20).unwrap();
+/// assert!((t - 20.0 * m.dt()).abs() < 1e-12);
+/// assert!(m.tension() > 0.0);
+/// // every fibre belongs to one of the groups
+/// let n = m.state().fibres.len();
+/// assert!((0..n).all(|f| m.fibre_group(f) < m.group_names().len()));
+/// m.reset();
+/// assert_eq!((m.state().step, m.tension()), (0, 0.0));
+/// ```
 pub trait MuscleBackend: Send {
     /// Simulation time step (s).
     fn dt(&self) -> f64;

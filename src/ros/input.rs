@@ -29,6 +29,19 @@
 use crate::interfaces::myolattice::ActivationCommand;
 
 /// Tunables of the input handling.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::input::{ActivationInput, InputConfig};
+/// let config = InputConfig { timeout: 0.1, decay_time: 0.02, ..InputConfig::default() };
+/// let mut input = ActivationInput::new(vec!["all".into()], config);
+/// input.apply_values(0.0, &[], &[0.8]).unwrap();
+/// assert_eq!(input.tick(0.1, 1e-3), [0.8]); // not yet stale at the timeout itself
+/// // stale after 0.1 s: decays with exp(-dt / decay_time) per step
+/// let out = input.tick(0.101, 1e-3)[0];
+/// assert!(input.is_stale());
+/// assert!((out - 0.8 * (-1e-3_f64 / 0.02).exp()).abs() < 1e-15);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InputConfig {
     /// Time without an accepted command after which input is stale (s). 0 or less: never stale.
@@ -50,6 +63,23 @@ impl Default for InputConfig {
 }
 
 /// Counters of received and rejected input (monotonic since start).
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::input::{ActivationInput, InputConfig, InputCounters};
+/// let mut input = ActivationInput::new(vec!["a".into(), "b".into()], InputConfig::default());
+/// let _ = input.apply_values(0.0, &[], &[0.1, 0.2]);        // accepted
+/// let _ = input.apply_values(0.0, &[], &[0.1, 0.2, 0.3]);   // wrong length
+/// let _ = input.apply_values(0.0, &["c".into()], &[0.5]);   // unknown group
+/// let _ = input.apply_values(0.0, &[], &[0.4]);             // accepted, last of the step
+/// input.update(1e-3);
+/// let c: InputCounters = *input.counters();
+/// assert_eq!((c.received, c.accepted, c.wrong_length, c.unknown_group), (4, 2, 1, 1));
+/// // every received command is accepted or rejected for one reason
+/// assert_eq!(c.received, c.accepted + c.non_finite + c.wrong_length + c.unknown_group);
+/// // four commands in one step: three superseded
+/// assert_eq!(c.coalesced, 3);
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct InputCounters {
     /// Commands received (both message types).
@@ -73,6 +103,19 @@ pub struct InputCounters {
 }
 
 /// Why a command was rejected.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::input::{ActivationInput, InputConfig, InputRejection};
+/// let mut input = ActivationInput::new(vec!["lateral".into(), "medial".into()], InputConfig::default());
+/// let e = input.apply_values(0.0, &["deep".into()], &[0.5]).unwrap_err();
+/// assert_eq!(e, InputRejection::UnknownGroup { name: "deep".into(), known: "lateral, medial".into() });
+/// assert_eq!(e.to_string(), "unknown group 'deep' (groups: lateral, medial)");
+/// let e = input.apply_values(0.0, &[], &[0.1, f64::INFINITY]).unwrap_err();
+/// assert!(matches!(e, InputRejection::NonFinite { index: 1, .. }));
+/// // the rejected commands changed nothing
+/// assert_eq!(input.target(), [0.0, 0.0]);
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum InputRejection {
     /// A value was NaN or infinite.
@@ -124,6 +167,37 @@ enum WarnKind {
 }
 
 /// Rate limiter for warnings: at most one per kind per interval, with a count of the suppressed.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::input::{ActivationInput, InputConfig};
+/// use std::sync::Mutex;
+/// // collect the warnings the input logs
+/// static WARNINGS: Mutex<Vec<String>> = Mutex::new(Vec::new());
+/// struct Capture;
+/// impl log::Log for Capture {
+///     fn enabled(&self, m: &log::Metadata) -> bool { m.level() <= log::Level::Warn }
+///     fn log(&self, r: &log::Record) {
+///         if self.enabled(r.metadata()) {
+///             WARNINGS.lock().unwrap().push(r.args().to_string());
+///         }
+///     }
+///     fn flush(&self) {}
+/// }
+/// log::set_logger(&Capture).unwrap();
+/// log::set_max_level(log::LevelFilter::Warn);
+/// let config = InputConfig { warn_interval: 1.0, ..InputConfig::default() };
+/// let mut input = ActivationInput::new(vec!["all".into()], config);
+/// for k in 0..5 {
+///     let _ = input.apply_values(k as f64 * 0.1, &[], &[f64::NAN]); // 0 to 0.4 s
+/// }
+/// assert_eq!(input.counters().non_finite, 5); // every one counted,
+/// assert_eq!(WARNINGS.lock().unwrap().len(), 1); // one warned
+/// let _ = input.apply_values(1.0, &[], &[f64::NAN]); // an interval later
+/// let w = WARNINGS.lock().unwrap();
+/// assert_eq!(w.len(), 2);
+/// assert!(w[1].contains("(4 similar warnings suppressed)"));
+/// ```
 #[derive(Debug, Clone)]
 pub struct WarnLimiter {
     interval: f64,
@@ -157,6 +231,23 @@ impl WarnLimiter {
 }
 
 /// The activation input state of one muscle.
+///
+/// # Examples
+/// ```
+/// use myolattice::interfaces::myolattice::ActivationCommand;
+/// use myolattice::ros::input::{ActivationInput, InputConfig};
+/// let mut input = ActivationInput::new(vec!["a".into(), "b".into()], InputConfig::default());
+/// // one value sets every group; named values set only their group
+/// input.apply_command(0.0, &ActivationCommand::uniform(0.3)).unwrap();
+/// assert_eq!(input.update(1e-3), [0.3, 0.3]);
+/// let named = ActivationCommand { group_names: vec!["b".into()], excitation: vec![0.7], ..Default::default() };
+/// input.apply_command(0.01, &named).unwrap();
+/// assert_eq!(input.update(1e-3), [0.3, 0.7]);
+/// assert_eq!(input.age(0.05), Some(0.05 - 0.01));
+/// input.clear();
+/// assert_eq!(input.update(1e-3), [0.0, 0.0]);
+/// assert_eq!(input.age(0.05), None);
+/// ```
 #[derive(Debug, Clone)]
 pub struct ActivationInput {
     config: InputConfig,
@@ -462,6 +553,26 @@ impl ActivationInput {
 /// Decodes an `ActivationCommand` from CDR bytes. A leading encapsulation header
 /// (`00 01 00 00` little endian or `00 00 00 00` big endian) is honoured; without
 /// one the bytes are taken as little-endian CDR.
+///
+/// # Examples
+/// ```
+/// use myolattice::interfaces::myolattice::ActivationCommand;
+/// use myolattice::ros::input::{decode_activation_cdr, InputRejection};
+/// let mut cmd = ActivationCommand { group_names: vec!["a".into()], excitation: vec![0.25], ..Default::default() };
+/// // (a bare body must not itself start with 00 00 or 00 01: stamp.sec 5 starts it with 05 00)
+/// cmd.header.stamp.sec = 5;
+/// let body = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&cmd).unwrap();
+/// // with the little-endian encapsulation header, or bare
+/// let framed = [&[0u8, 1, 0, 0][..], &body[..]].concat();
+/// assert_eq!(decode_activation_cdr(&framed).unwrap(), cmd);
+/// assert_eq!(decode_activation_cdr(&body).unwrap(), cmd);
+/// // big endian, as a big-endian peer sends it
+/// let be_body = cdr_encoding::to_vec::<_, byteorder::BigEndian>(&cmd).unwrap();
+/// let be = [&[0u8, 0, 0, 0][..], &be_body[..]].concat();
+/// assert_eq!(decode_activation_cdr(&be).unwrap(), cmd);
+/// // cut short: an error, not a guess
+/// assert!(matches!(decode_activation_cdr(&framed[..framed.len() - 3]), Err(InputRejection::Undecodable(_))));
+/// ```
 pub fn decode_activation_cdr(bytes: &[u8]) -> Result<ActivationCommand, InputRejection> {
     let undecodable = |e: String| InputRejection::Undecodable(e);
     let (body, big) = match bytes {

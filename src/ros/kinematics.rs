@@ -32,6 +32,22 @@
 use crate::mechanics::JointCoupling;
 
 /// Tunables of the kinematic input.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::JointCoupling;
+/// use myolattice::ros::kinematics::{KinematicConfig, KinematicInput};
+/// let config = KinematicConfig { timeout: 0.1, max_extrapolation: 0.02, ..KinematicConfig::default() };
+/// let mut k = KinematicInput::new(JointCoupling::new(vec![], 0.3), config);
+/// k.apply_length(0.0, &[0.3, 0.1]).unwrap(); // 0.3 m, lengthening at 0.1 m/s
+/// // extrapolated with the velocity, for max_extrapolation at most
+/// assert!((k.tick(0.01).unwrap() - 0.301).abs() < 1e-12);
+/// assert!((k.tick(0.05).unwrap() - 0.302).abs() < 1e-12);
+/// // stale after the timeout: the length is held, the velocity is 0
+/// k.tick(0.2);
+/// assert!(k.is_stale());
+/// assert_eq!(k.length().1, 0.0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KinematicConfig {
     /// Time without a valid message after which kinematics are stale (s); ≤ 0: never.
@@ -57,6 +73,20 @@ impl Default for KinematicConfig {
 
 /// Plausible kinematics: anything outside is rejected (defaults: the node's parameters
 /// `kinematics.*`, documented in docs/ros-interface.md).
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::JointCoupling;
+/// use myolattice::ros::kinematics::{KinematicConfig, KinematicInput, KinematicLimits};
+/// let d = KinematicLimits::default();
+/// // unusable values fall back to the defaults, usable ones stay
+/// let l = KinematicLimits { min_length_ratio: 2.0, max_length_rate: f64::NAN, max_joint_velocity: 10.0, ..d }.sanitized();
+/// assert_eq!((l.min_length_ratio, l.max_length_rate, l.max_joint_velocity), (d.min_length_ratio, d.max_length_rate, 10.0));
+/// // the accepted lengths are the ratios times the rest length
+/// let k = KinematicInput::new(JointCoupling::new(vec![], 0.3), KinematicConfig::default());
+/// let (lo, hi) = k.length_range();
+/// assert!((lo - 0.3 * d.min_length_ratio).abs() < 1e-15 && (hi - 0.3 * d.max_length_ratio).abs() < 1e-15);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KinematicLimits {
     /// Shortest muscle–tendon length, times the rest length.
@@ -114,6 +144,24 @@ impl Default for KinematicLimits {
 }
 
 /// Counters of the kinematic input (monotonic).
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{JointConfig, JointCoupling};
+/// use myolattice::ros::kinematics::{KinematicConfig, KinematicCounters, KinematicInput};
+/// let ankle = JointConfig { name: "ankle".into(), moment_arm: vec![0.05], reference_angle: 0.0, valid_range: None };
+/// let mut k = KinematicInput::new(JointCoupling::new(vec![ankle], 0.3), KinematicConfig::default());
+/// let names = ["ankle".to_string()];
+/// let _ = k.apply_joint_state(0.0, &names, &[0.1], &[]);             // accepted (velocity 0)
+/// let _ = k.apply_joint_state(0.0, &["knee".to_string()], &[0.1], &[]); // ankle missing
+/// let _ = k.apply_joint_state(0.0, &names, &[f64::NAN], &[]);         // not finite
+/// let _ = k.apply_joint_state(0.0, &names, &[0.1], &[1.0, 2.0]);      // lengths disagree
+/// let _ = k.apply_joint_state(0.0, &names, &[0.1], &[99.0]);          // too fast
+/// let c: KinematicCounters = *k.counters();
+/// assert_eq!(c.received, 5);
+/// assert_eq!(c.received, c.accepted + c.missing_joint + c.invalid_value + c.wrong_length + c.out_of_range);
+/// assert_eq!((c.accepted, c.missing_joint, c.out_of_range), (1, 1, 1));
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct KinematicCounters {
     /// Messages received (both kinds).
@@ -135,6 +183,20 @@ pub struct KinematicCounters {
 }
 
 /// Why a kinematic message was rejected.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::JointCoupling;
+/// use myolattice::ros::kinematics::{KinematicConfig, KinematicInput, KinematicRejection};
+/// let mut k = KinematicInput::new(JointCoupling::new(vec![], 0.3), KinematicConfig::default());
+/// // 1 m for a 0.3 m muscle is beyond 1.5 × rest: the range is in the error
+/// let e = k.apply_length(0.0, &[1.0]).unwrap_err();
+/// let (lo, hi) = k.length_range();
+/// assert_eq!(e, KinematicRejection::OutOfRange { what: "muscle–tendon length (m)".into(), value: 1.0, min: lo, max: hi });
+/// assert!(e.to_string().starts_with("muscle–tendon length (m) is 1, outside the plausible range"));
+/// // the rejected message left no input
+/// assert_eq!(k.tick(0.0), None);
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum KinematicRejection {
     /// A configured joint is not in the message.
@@ -173,6 +235,25 @@ enum Source {
 }
 
 /// The kinematic input state of one muscle.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{JointConfig, JointCoupling};
+/// use myolattice::ros::kinematics::{KinematicConfig, KinematicInput};
+/// // constant 4 cm moment arm: L = 0.3 − 0.04 θ
+/// let ankle = JointConfig { name: "ankle".into(), moment_arm: vec![0.04], reference_angle: 0.0, valid_range: None };
+/// let mut k = KinematicInput::new(JointCoupling::new(vec![ankle], 0.3), KinematicConfig::default());
+/// k.apply_lookup(0.0, |name| (name == "ankle").then_some((0.5, 0.0))).unwrap();
+/// assert!((k.tick(0.0).unwrap() - (0.3 - 0.04 * 0.5)).abs() < 1e-12);
+/// assert_eq!(k.angles(), [0.5]);
+/// // a direct length message wins over the joints (the newest accepted wins)
+/// k.apply_length(0.001, &[0.29]).unwrap();
+/// assert_eq!(k.tick(0.001), Some(0.29));
+/// // after a failed step: drop the input, hold a known-good length
+/// k.reject_after_fault(0.002, 0.285);
+/// assert_eq!(k.tick(0.002), Some(0.285));
+/// assert_eq!(k.counters().fault_rejected, 1);
+/// ```
 #[derive(Debug, Clone)]
 pub struct KinematicInput {
     coupling: JointCoupling,

@@ -8,6 +8,20 @@ use crate::interfaces::std_msgs::ColorRGBA;
 use crate::interfaces::visualization_msgs::{Marker, MarkerArray};
 
 /// Blue (0) → red (1) colour ramp; the input is clamped to [0, 1], NaN gives grey.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::markers::ramp;
+/// let (lo, hi) = (ramp(0.0), ramp(1.0));
+/// assert_eq!((lo.r, lo.b, hi.r, hi.b), (0.0, 1.0, 1.0, 0.0));
+/// // clamped outside [0, 1]; opaque everywhere; mid-way is symmetric in red and blue
+/// assert_eq!(ramp(-3.0), lo);
+/// assert_eq!(ramp(7.0), hi);
+/// assert_eq!(ramp(0.5).r, ramp(0.5).b);
+/// assert!([0.0, 0.3, 1.0, f64::NAN].iter().all(|&x| ramp(x).a == 1.0));
+/// let grey = ramp(f64::NAN);
+/// assert!(grey.r == grey.g && grey.g == grey.b);
+/// ```
 pub fn ramp(x: f64) -> ColorRGBA {
     if !x.is_finite() {
         return ColorRGBA {
@@ -27,6 +41,17 @@ pub fn ramp(x: f64) -> ColorRGBA {
 }
 
 /// Indices of up to `max` fibres spread evenly over `count`.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::markers::chosen_fibres;
+/// let ids: Vec<usize> = chosen_fibres(100, 4).collect();
+/// // the first and the last fibre, evenly spaced (99 / 3 = 33) in between
+/// assert_eq!(ids, [0, 33, 66, 99]);
+/// // never more than there are, each once
+/// assert_eq!(chosen_fibres(3, 10).collect::<Vec<_>>(), [0, 1, 2]);
+/// assert_eq!(chosen_fibres(0, 10).count(), 0);
+/// ```
 pub fn chosen_fibres(count: usize, max: usize) -> impl Iterator<Item = usize> {
     let n = count.min(max.max(1));
     (0..n).map(move |k| if n <= 1 { 0 } else { k * (count - 1) / (n - 1) })
@@ -34,6 +59,24 @@ pub fn chosen_fibres(count: usize, max: usize) -> impl Iterator<Item = usize> {
 
 /// Builds the marker array (namespace `fibres`: one LINE_STRIP per drawn fibre,
 /// id = fibre index; namespace `lattice`: one POINTS marker, id 0).
+///
+/// # Examples
+/// ```
+/// use myolattice::interfaces::{builtin_interfaces::Time, visualization_msgs::MarkerArray};
+/// use myolattice::model::MuscleModel;
+/// use myolattice::ros::settings::Settings;
+/// use myolattice::ros::{markers, MuscleBackend, SyntheticMuscle};
+/// let m = SyntheticMuscle::from_model(MuscleModel::bundled_soleus(), "bundled:soleus".into(), 1e-3);
+/// let settings = Settings { marker_max_fibres: 4, ..Settings::default() };
+/// let (mut out, mut scratch) = (MarkerArray::default(), Vec::new());
+/// markers::build(&m, &settings, Time::default(), &mut out, &mut scratch);
+/// let fibres: Vec<_> = out.markers.iter().filter(|k| k.ns == "fibres").collect();
+/// assert_eq!(fibres.len(), 4.min(m.state().fibres.len()));
+/// // one point per lattice control point, all in the node's frame
+/// let lattice = out.markers.iter().find(|k| k.ns == "lattice").unwrap();
+/// assert_eq!(lattice.points.len(), m.state().control_points.len());
+/// assert!(out.markers.iter().all(|k| k.header.frame_id == settings.frame_id));
+/// ```
 pub fn build(
     b: &dyn MuscleBackend,
     settings: &Settings,

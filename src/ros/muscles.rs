@@ -28,6 +28,17 @@ use std::path::{Path, PathBuf};
 pub const MUSCLES_FORMAT: &str = "myolattice-muscles";
 
 /// A muscles file could not be used.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::muscles::{MusclesFile, MusclesFileError};
+/// use std::path::Path;
+/// let text = "format: myolattice-muscles\nversion: 1\nmuscles:\n  - {name: soleus}\n  - {name: soleus}\n";
+/// let e: MusclesFileError = MusclesFile::from_yaml_str(text, Path::new("limb.yaml")).unwrap_err();
+/// // the file, the field with its index, and what is wrong
+/// assert_eq!((e.file.as_str(), e.field.as_str()), ("limb.yaml", "muscles[1].name"));
+/// assert_eq!(e.to_string(), "muscles file limb.yaml: muscles[1].name: \"soleus\" is used twice");
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("muscles file {file}: {field}: {reason}")]
 pub struct MusclesFileError {
@@ -66,6 +77,20 @@ fn bundled() -> String {
 }
 
 /// One muscle of the node.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::muscles::{MuscleEntry, MusclesFile};
+/// use myolattice::ros::BackendSpec;
+/// use std::path::{Path, PathBuf};
+/// let text = "format: myolattice-muscles\nversion: 1\nmuscles:\n  - {name: gastro, model: models/g.yaml, synthetic: true}\n";
+/// let f = MusclesFile::from_yaml_str(text, Path::new("/cfg/limb.yaml")).unwrap();
+/// // the model path is resolved against the file's folder
+/// assert_eq!(f.muscles[0], MuscleEntry {
+///     name: "gastro".into(),
+///     backend: BackendSpec { model: Some(PathBuf::from("/cfg/models/g.yaml")), config: None, synthetic: true },
+/// });
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct MuscleEntry {
     /// Name: the sub-namespace of its topics and its shared-memory service.
@@ -75,6 +100,21 @@ pub struct MuscleEntry {
 }
 
 /// A parsed muscles file.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::muscles::MusclesFile;
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("limb.yaml");
+/// std::fs::write(&path, "format: myolattice-muscles\nversion: 1\nthreads: 2\nmuscles:\n  - {name: a}\n  - {name: b}\n").unwrap();
+/// let f = MusclesFile::load(&path).unwrap();
+/// assert_eq!(f.threads, 2);
+/// let names: Vec<&str> = f.muscles.iter().map(|m| m.name.as_str()).collect();
+/// assert_eq!(names, ["a", "b"]); // in file order
+/// // another version is refused, naming the field
+/// std::fs::write(&path, "format: myolattice-muscles\nversion: 2\nmuscles:\n  - {name: a}\n").unwrap();
+/// assert_eq!(MusclesFile::load(&path).unwrap_err().field, "version");
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct MusclesFile {
     /// Stepping threads (0 = automatic).
@@ -84,6 +124,13 @@ pub struct MusclesFile {
 }
 
 /// Whether `s` is a ROS name token: letters, digits and `_`, not starting with a digit.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::muscles::is_name_token;
+/// assert!(is_name_token("soleus") && is_name_token("m_2") && is_name_token("_x"));
+/// assert!(!is_name_token("") && !is_name_token("2m") && !is_name_token("a/b") && !is_name_token("a-b"));
+/// ```
 pub fn is_name_token(s: &str) -> bool {
     !s.is_empty()
         && !s.starts_with(|c: char| c.is_ascii_digit())

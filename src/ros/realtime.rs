@@ -74,6 +74,22 @@ pub fn helper_priority(priority: usize) -> usize {
 /// starts any, so that the threads whose locks the loop takes (RustDDS's) cannot be
 /// preempted by normally scheduled work while holding them. A refusal is returned, not
 /// raised: the node then runs at normal priority and says so.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::realtime::{apply, Scheduling};
+/// assert_eq!(apply(0), Scheduling::Normal);
+/// // on a thread of its own (the policy stays with that thread); priorities above 99 are 99
+/// let s = std::thread::spawn(|| apply(150)).join().unwrap();
+/// match s {
+///     Scheduling::Fifo(p) => assert_eq!(p, 99),
+///     Scheduling::Refused { priority, ref reason } => {
+///         assert_eq!(priority, 99);
+///         assert!(s.describe().contains(reason.as_str()));
+///     }
+///     Scheduling::Normal => unreachable!("a priority was asked for"),
+/// }
+/// ```
 pub fn apply(priority: usize) -> Scheduling {
     if priority == 0 {
         return Scheduling::Normal;

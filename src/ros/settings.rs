@@ -102,6 +102,20 @@ pub enum ParamError {
 }
 
 /// Allowed values of one parameter.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::ParamValue;
+/// use myolattice::ros::settings::{check, declaration, ParamError, Range};
+/// let Range::Double { max, min_open, .. } = declaration("state_rate").unwrap().range else { panic!() };
+/// assert!(min_open); // a rate of 0 Hz is refused: (0, max]
+/// assert!(check("state_rate", &ParamValue::Double(max)).is_ok());
+/// let e = check("state_rate", &ParamValue::Double(2.0 * max)).unwrap_err();
+/// assert!(matches!(e, ParamError::OutOfRange { range: Range::Double { .. }, .. }));
+/// assert!(e.to_string().contains(&format!("must be (0, {max}]")));
+/// let choices = Range::String { min_len: 0, max_len: 64, choices: &["warn", "refuse"] };
+/// assert_eq!(choices.to_string(), "one of warn, refuse");
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Range {
     /// A bool: anything goes.
@@ -157,6 +171,19 @@ impl std::fmt::Display for Range {
 }
 
 /// One parameter's declaration.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::ParamValue;
+/// use myolattice::ros::settings::{check_runtime, declaration, ParamDecl, ParamError, Settings};
+/// let d: ParamDecl = declaration("model").unwrap();
+/// assert!(d.startup_only && !d.description.is_empty());
+/// // a start-up-only parameter refuses run-time sets, even of its current value
+/// let (current, _) = Settings::initial_values(&Default::default()).unwrap();
+/// let e = check_runtime("model", &d.default, &current).unwrap_err();
+/// assert!(matches!(e, ParamError::StartupOnly { .. }));
+/// assert!(e.to_string().contains("restart the node"));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParamDecl {
     /// Name.
@@ -201,6 +228,21 @@ fn value_for_log(v: &ParamValue) -> String {
 }
 
 /// Every parameter the node declares (besides the built-in `use_sim_time`).
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::settings::{check, declarations};
+/// let decls = declarations();
+/// // every default is a valid value of its own parameter, and names are unique
+/// for d in &decls {
+///     assert_eq!(check(d.name, &d.default).as_ref(), Ok(&d.default), "{}", d.name);
+/// }
+/// let mut names: Vec<&str> = decls.iter().map(|d| d.name).collect();
+/// names.sort();
+/// names.dedup();
+/// assert_eq!(names.len(), decls.len());
+/// assert!(!names.contains(&"use_sim_time"));
+/// ```
 pub fn declarations() -> Vec<ParamDecl> {
     use ParamValue::*;
     let d = |name, default, startup_only, range, description| ParamDecl {
@@ -461,11 +503,31 @@ pub fn declarations() -> Vec<ParamDecl> {
 }
 
 /// The declaration of `name` (not `use_sim_time`).
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::settings::{declaration, declarations, Settings};
+/// let d = declaration("state_rate").unwrap();
+/// assert_eq!(Some(&d), declarations().iter().find(|x| x.name == "state_rate"));
+/// // the typed default is the declared one
+/// assert_eq!(Some(Settings::default().state_rate), d.default.as_f64());
+/// assert!(declaration("use_sim_time").is_none() && declaration("no_such").is_none());
+/// ```
 pub fn declaration(name: &str) -> Option<ParamDecl> {
     declarations().into_iter().find(|d| d.name == name)
 }
 
 /// Colouring of the fibre markers.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::ParamValue;
+/// use myolattice::ros::settings::{MarkerColor, Settings};
+/// let overrides = [("marker_color".to_string(), ParamValue::String("pennation".into()))].into();
+/// let (map, _) = Settings::initial_values(&overrides).unwrap();
+/// assert_eq!(Settings::from_map(&map).unwrap().marker_color, MarkerColor::Pennation);
+/// assert_eq!(Settings::default().marker_color, MarkerColor::Activation);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MarkerColor {
     /// By activation, blue (0) to red (1).
@@ -475,6 +537,26 @@ pub enum MarkerColor {
 }
 
 /// The typed values of every parameter.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::ParamValue;
+/// use myolattice::ros::settings::{ParamError, Settings};
+/// use std::collections::BTreeMap;
+/// let mut o = BTreeMap::new();
+/// o.insert("state_rate".to_string(), ParamValue::Integer(500)); // an integer for a double
+/// o.insert("shm.enable".to_string(), ParamValue::Bool(false));
+/// o.insert("no_such".to_string(), ParamValue::Bool(true));
+/// let (map, unknown) = Settings::initial_values(&o).unwrap();
+/// assert_eq!(unknown, ["no_such"]); // reported, not applied
+/// let s = Settings::from_map(&map).unwrap();
+/// assert_eq!((s.state_rate, s.shm_enable), (500.0, false));
+/// assert_eq!(s.frame_id, Settings::default().frame_id); // the rest are defaults
+/// // a map without a declared parameter is refused, naming it
+/// let mut partial = map.clone();
+/// partial.remove("frame_id");
+/// assert_eq!(Settings::from_map(&partial), Err(ParamError::Missing { name: "frame_id".into() }));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
     /// Frame of stamped messages.
@@ -562,6 +644,18 @@ impl Default for Settings {
 /// Checks one value for a declared parameter (type and range); returns the value
 /// coerced to the declared type (integers are accepted for doubles). Error messages quote
 /// values cut to [`LOG_VALUE_MAX`] bytes.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::ParamValue;
+/// use myolattice::ros::settings::{check, ParamError, LOG_VALUE_MAX};
+/// // integers are accepted for doubles, and come back as doubles
+/// assert_eq!(check("state_rate", &ParamValue::Integer(250)), Ok(ParamValue::Double(250.0)));
+/// assert!(matches!(check("no_such", &ParamValue::Bool(true)), Err(ParamError::Unknown { .. })));
+/// // a huge value is quoted cut short in the message
+/// let e = check("state_rate", &ParamValue::String("9".repeat(10_000))).unwrap_err();
+/// assert!(e.to_string().len() < 2 * LOG_VALUE_MAX + 100);
+/// ```
 pub fn check(name: &str, value: &ParamValue) -> Result<ParamValue, ParamError> {
     if name == "use_sim_time" {
         return match value {
@@ -629,6 +723,19 @@ pub fn check(name: &str, value: &ParamValue) -> Result<ParamValue, ParamError> {
 /// Checks a value set at run time (`current`: the values now): [`check`], plus the rules that
 /// span parameters or time: start-up-only parameters refuse every run-time set (with the
 /// reason), and `kinematics.min_angle` stays below `kinematics.max_angle`.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::ParamValue;
+/// use myolattice::ros::settings::{check_runtime, ParamError, Settings};
+/// let (current, _) = Settings::initial_values(&Default::default()).unwrap();
+/// assert_eq!(check_runtime("state_rate", &ParamValue::Double(200.0), &current), Ok(ParamValue::Double(200.0)));
+/// // a minimum angle above the current maximum is refused, naming both
+/// let max = current["kinematics.max_angle"].as_f64().unwrap();
+/// let e = check_runtime("kinematics.min_angle", &ParamValue::Double(max + 0.1), &current).unwrap_err();
+/// assert!(matches!(e, ParamError::AngleOrder { .. }));
+/// assert!(e.to_string().contains("'kinematics.max_angle'"));
+/// ```
 pub fn check_runtime(
     name: &str,
     value: &ParamValue,
@@ -784,8 +891,23 @@ impl Settings {
     }
 }
 
-/// The demo excitation pattern at time `t` (s): a 1 s ramp up, a hold, a 1 s ramp down and a rest,
-/// repeating every `period` s, peaking at `max`.
+/// The demo excitation pattern at time `t` (s): a ramp up, a hold, a ramp down and a rest, a
+/// quarter of the period each (1 s at the default 4 s), repeating every `period` s, peaking at `max`.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::settings::demo_excitation;
+/// let (p, max) = (4.0, 0.8);
+/// // quarters of the period: ramp up, hold, ramp down, rest
+/// assert_eq!(demo_excitation(0.0, p, max), 0.0);
+/// assert!((demo_excitation(0.5, p, max) - max / 2.0).abs() < 1e-12);
+/// assert_eq!(demo_excitation(1.5, p, max), max);
+/// assert!((demo_excitation(2.5, p, max) - max / 2.0).abs() < 1e-12);
+/// assert_eq!(demo_excitation(3.5, p, max), 0.0);
+/// // periodic; a bad period gives 0
+/// assert!((demo_excitation(0.5 + 3.0 * p, p, max) - demo_excitation(0.5, p, max)).abs() < 1e-12);
+/// assert_eq!(demo_excitation(1.0, 0.0, max), 0.0);
+/// ```
 pub fn demo_excitation(t: f64, period: f64, max: f64) -> f64 {
     if period.is_nan() || period <= 0.0 || !t.is_finite() {
         return 0.0;

@@ -10,6 +10,23 @@ use nalgebra::Vector3;
 /// column, first-order activation (τ 15 ms up, 60 ms down) and a force of
 /// `f_max · mean activation` along the model's long axis. For tests of the node
 /// plumbing only.
+///
+/// # Examples
+/// ```
+/// use myolattice::model::MuscleModel;
+/// use myolattice::ros::{MuscleBackend, SyntheticMuscle};
+/// let dt = 1e-3;
+/// let mut m = SyntheticMuscle::from_model(MuscleModel::bundled_soleus(), "bundled:soleus".into(), dt);
+/// m.set_group_excitations(&[1.0, 1.0]).unwrap();
+/// for _ in 0..10 {
+///     m.step().unwrap();
+/// }
+/// // first order, τ = 15 ms rising: a = 1 − (1 − dt/τ)^n
+/// let a = 1.0 - (1.0 - dt / 0.015_f64).powi(10);
+/// assert!((m.state().fibres[0].activation - a).abs() < 1e-12);
+/// // force f_max · mean activation
+/// assert!((m.state().force.norm() - m.f_max * a).abs() < 1e-9 * m.f_max);
+/// ```
 #[derive(Debug, Clone)]
 pub struct SyntheticMuscle {
     model: MuscleModel,

@@ -35,6 +35,21 @@ pub fn demo_state(lattice_size: [usize; 3], n_fibres: usize) -> MuscleState {
 }
 
 /// Advances a synthetic state by one step of `dt` seconds (no allocation).
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::demo::{advance, demo_state};
+/// let mut s = demo_state([4, 3, 2], 5);
+/// let first = s.clone();
+/// for _ in 0..3 {
+///     advance(&mut s, 0.002);
+/// }
+/// // time is step × dt; sizes stay, values move, all finite
+/// assert_eq!((s.step, s.time), (3, 3.0 * 0.002));
+/// assert_eq!((s.control_points.len(), s.fibres.len()), (24, 5));
+/// assert_ne!(s.fibres[0].length, first.fibres[0].length);
+/// assert!(s.fibres.iter().all(|f| f.length.is_finite() && f.active_force.is_finite()));
+/// ```
 pub fn advance(state: &mut MuscleState, dt: f64) {
     state.step += 1;
     state.time = state.step as f64 * dt;

@@ -36,6 +36,17 @@ pub const POINT_STRIDE: usize = 3;
 pub const MAX_JOINT_TORQUES: usize = 8;
 
 /// One 8-byte payload word (an `f64`); the payload is a slice of them.
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{ShmFrameHeader, ShmLayout, ShmWord};
+/// assert_eq!(std::mem::size_of::<ShmWord>(), std::mem::size_of::<f64>());
+/// assert_eq!(ShmWord(0.25).0, 0.25);
+/// // a frame is the header plus one word per payload value
+/// let l = ShmLayout { lattice_size: [2, 2, 2], degrees: [1, 1, 1], n_fibres: 3, model_hash: 0 };
+/// let words = l.payload_len() * std::mem::size_of::<ShmWord>();
+/// assert_eq!(l.frame_bytes(), std::mem::size_of::<ShmFrameHeader>() + words);
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("myolattice::ShmWord_v1")]
 #[repr(C)]
@@ -45,6 +56,21 @@ pub struct ShmWord(pub f64);
 ///
 /// Field offsets are fixed and mirrored by `python/myolattice_shm.py`; see
 /// `docs/shm-layout.md`.
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{check_header, ShmFrameHeader, ShmLayout, MAGIC};
+/// assert_eq!(std::mem::size_of::<ShmFrameHeader>(), 264);
+/// let layout = ShmLayout { lattice_size: [4, 3, 2], degrees: [3, 2, 1], n_fibres: 10, model_hash: 7 };
+/// let mut h = ShmFrameHeader::default();
+/// layout.write_header(&mut h);
+/// assert_eq!(h.magic.to_le_bytes(), *b"MYOL");
+/// assert_eq!(h.magic, MAGIC);
+/// assert_eq!(h.n_points, 4 * 3 * 2);
+/// // the header describes the layout it was written from, and checks
+/// assert_eq!(ShmLayout::from_header(&h), layout);
+/// assert_eq!(check_header(&h, layout.payload_len()).unwrap(), layout);
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("myolattice::ShmFrameHeader_v1")]
 #[repr(C)]
@@ -110,6 +136,16 @@ pub struct ShmFrameHeader {
 }
 
 /// A control point as stored in the payload.
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{ShmPoint, POINT_STRIDE};
+/// use nalgebra::Vector3;
+/// // three f64 words, in x, y, z order
+/// assert_eq!(std::mem::size_of::<ShmPoint>(), POINT_STRIDE * 8);
+/// let p = ShmPoint { x: 0.01, y: -0.02, z: 0.3 };
+/// assert_eq!(Vector3::from(&p), Vector3::new(0.01, -0.02, 0.3));
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[repr(C)]
 pub struct ShmPoint {
@@ -351,6 +387,23 @@ pub enum FrameError {
 ///
 /// # Failures
 /// [`FrameError`] naming the first inconsistent field.
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{check_header, FrameError, ShmFrameHeader, ShmLayout};
+/// let layout = ShmLayout { lattice_size: [2, 2, 2], degrees: [1, 1, 1], n_fibres: 3, model_hash: 1 };
+/// let mut h = ShmFrameHeader::default();
+/// layout.write_header(&mut h);
+/// assert_eq!(check_header(&h, layout.payload_len()), Ok(layout));
+/// // a payload shorter than the header says
+/// let e = check_header(&h, layout.payload_len() - 1).unwrap_err();
+/// assert_eq!(e, FrameError::ShortPayload { found: layout.payload_len() - 1, expected: layout.payload_len() });
+/// // a size that disagrees with the layout hash is caught, naming the field
+/// h.n_fibres += 1;
+/// h.payload_len += 7;
+/// let e = check_header(&h, 1000).unwrap_err();
+/// assert!(matches!(e, FrameError::Field { field: "layout_hash", .. }));
+/// ```
 pub fn check_header(h: &ShmFrameHeader, slice_len: usize) -> Result<ShmLayout, FrameError> {
     if h.magic != MAGIC {
         return Err(FrameError::Magic { found: h.magic });
@@ -411,6 +464,15 @@ pub fn check_header(h: &ShmFrameHeader, slice_len: usize) -> Result<ShmLayout, F
 }
 
 /// FNV-1a 64-bit hash of `bytes`.
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::fnv1a64;
+/// // test vectors of the FNV reference: the empty input gives the offset basis
+/// assert_eq!(fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
+/// assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+/// assert_ne!(fnv1a64(b"ab"), fnv1a64(b"ba"));
+/// ```
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
     let mut h = Fnv1a::new();
     h.write(bytes);
@@ -418,12 +480,33 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
 }
 
 /// Hash of a muscle model: FNV-1a 64 of its YAML form (name, labels, solid).
+///
+/// # Examples
+/// ```
+/// use myolattice::model::MuscleModel;
+/// use myolattice::shm::{fnv1a64, model_hash};
+/// let a = MuscleModel::bundled_soleus();
+/// let mut b = a.clone();
+/// assert_eq!(model_hash(&a), model_hash(&b));
+/// assert_eq!(model_hash(&a), fnv1a64(a.to_yaml_string().as_bytes()));
+/// // moving one control point makes it another model
+/// b.solid.points_mut()[0].x += 1e-3;
+/// assert_ne!(model_hash(&a), model_hash(&b));
+/// ```
 pub fn model_hash(model: &crate::model::MuscleModel) -> u64 {
     fnv1a64(model.to_yaml_string().as_bytes())
 }
 
 /// Hash of a model (or anything serialisable that identifies it): FNV-1a 64 of
 /// its JSON serialisation. Equal models give equal hashes across processes and runs.
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{fnv1a64, model_hash_of};
+/// let spec = vec![("lattice", 6), ("fibres", 60)];
+/// assert_eq!(model_hash_of(&spec), fnv1a64(serde_json::to_string(&spec).unwrap().as_bytes()));
+/// assert_ne!(model_hash_of(&spec), model_hash_of(&vec![("lattice", 6), ("fibres", 61)]));
+/// ```
 pub fn model_hash_of<T: Serialize + ?Sized>(model: &T) -> u64 {
     match serde_json::to_vec(model) {
         Ok(bytes) => fnv1a64(&bytes),
@@ -493,6 +576,19 @@ pub(crate) fn as_fibres_uninit_mut(
 
 /// Header field names with their byte offsets and sizes, in order (for layout
 /// cross-checks by other languages).
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{header_field_offsets, ShmFrameHeader};
+/// let fields = header_field_offsets();
+/// assert_eq!(fields[0], ("magic", 0, 4));
+/// // the fields tile the header: each starts where the previous ends, no padding
+/// for w in fields.windows(2) {
+///     assert_eq!(w[0].1 + w[0].2, w[1].1, "gap before {}", w[1].0);
+/// }
+/// let (_, off, size) = fields[fields.len() - 1];
+/// assert_eq!(off + size, std::mem::size_of::<ShmFrameHeader>());
+/// ```
 pub fn header_field_offsets() -> Vec<(&'static str, usize, usize)> {
     use core::mem::{offset_of, size_of_val};
     let h = ShmFrameHeader::default();

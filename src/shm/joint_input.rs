@@ -38,6 +38,26 @@ pub const JOINT_MAGIC: u64 = u64::from_le_bytes(*b"JOINT_V1");
 pub const JOINT_MAX_PUBLISHERS: usize = 4;
 
 /// Joint angles and velocities (layout version 1, 800 bytes, little endian).
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{JointSampleError, ShmJointState, MAX_SHM_JOINTS};
+/// assert_eq!(std::mem::size_of::<ShmJointState>(), 800);
+/// let mut js = ShmJointState::new();
+/// js.push("ankle", -0.2, 0.5).unwrap();
+/// js.push("knee", 0.1, 0.0).unwrap();
+/// assert_eq!(js.joint(1), Some(("knee", 0.1, 0.0)));
+/// js.set(0, -0.3, 0.4);
+/// assert_eq!(js.find("ankle"), Some((-0.3, 0.4)));
+/// assert_eq!(js.find("hip"), None);
+/// assert!(js.check().is_ok());
+/// // 31 name bytes at most (32 with the NUL), and MAX_SHM_JOINTS joints
+/// assert!(js.push(&"x".repeat(32), 0.0, 0.0).is_err());
+/// for i in 2..MAX_SHM_JOINTS {
+///     js.push(&format!("j{i}"), 0.0, 0.0).unwrap();
+/// }
+/// assert_eq!(js.push("one_more", 0.0, 0.0), Err(JointSampleError::Full));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("myolattice::ShmJointState_v1")]
 #[repr(C)]
@@ -211,6 +231,21 @@ fn open_service(
 }
 
 /// Writes [`ShmJointState`] samples (a controller or a joint simulator).
+///
+/// # Examples
+/// ```no_run
+/// use myolattice::shm::{ShmConfig, ShmJointPublisher, ShmJointState, ShmJointSubscriber};
+/// let config = ShmConfig::new("/myolattice/joint_states");
+/// let mut publisher = ShmJointPublisher::new(&config)?;
+/// let mut subscriber = ShmJointSubscriber::new(&config)?;
+/// let mut js = ShmJointState::new();
+/// js.push("ankle", -0.2, 0.0)?;
+/// let seq = publisher.publish(&js)?;
+/// // the service keeps the last sample for a subscriber that connects late
+/// let got = subscriber.latest()?.expect("a sample");
+/// assert_eq!((got.sequence, got.find("ankle")), (seq, Some((-0.2, 0.0))));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub struct ShmJointPublisher {
     publisher: iceoryx2::port::publisher::Publisher<Svc, ShmJointState, ()>,
     _service:
@@ -266,6 +301,21 @@ impl ShmJointPublisher {
 }
 
 /// Reads [`ShmJointState`] samples (the node).
+///
+/// # Examples
+/// ```no_run
+/// use myolattice::shm::{ShmConfig, ShmJointSubscriber};
+/// let mut subscriber = ShmJointSubscriber::new(&ShmConfig::new("/myolattice/joint_states"))?;
+/// assert_eq!(subscriber.service_name(), "/myolattice/joint_states");
+/// // poll once per control step: only the newest sample counts
+/// if let Some(js) = subscriber.latest()? {
+///     for i in 0..js.count as usize {
+///         let (name, angle, velocity) = js.joint(i).expect("valid joint");
+///         assert!(angle.is_finite() && velocity.is_finite(), "{name}");
+///     }
+/// }
+/// # Ok::<(), myolattice::shm::ShmError>(())
+/// ```
 pub struct ShmJointSubscriber {
     subscriber: iceoryx2::port::subscriber::Subscriber<Svc, ShmJointState, ()>,
     _service:

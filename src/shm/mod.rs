@@ -87,6 +87,20 @@ pub use publisher::ShmPublisher;
 pub use subscriber::{ShmFrame, ShmSubscriber};
 
 /// Errors of the shared-memory adapter.
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{service_name_for, ShmConfig, ShmError};
+/// // a node name that is no ROS name, named in the error
+/// let e = service_name_for("/", "9lives").unwrap_err();
+/// assert!(matches!(&e, ShmError::InvalidName { name, .. } if name.contains("9lives")));
+/// // a root path too long for iceoryx2's Unix sockets names the field
+/// let mut config = ShmConfig::new("/m/shm_state");
+/// config.root_path = Some(std::path::PathBuf::from(format!("/tmp/{}", "r".repeat(100))));
+/// let e = config.check_socket_path_len().unwrap_err();
+/// assert!(matches!(e, ShmError::InvalidConfig { field: "root_path", .. }));
+/// assert!(e.to_string().starts_with("invalid shm config field `root_path`"));
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum ShmError {
     /// A service name, namespace or node name is not valid.
@@ -216,6 +230,22 @@ pub enum ShmError {
 }
 
 /// Where and how the shared-memory service lives.
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{service_name_for, ShmConfig};
+/// let mut config = ShmConfig::new(service_name_for("/leg", "soleus").unwrap());
+/// assert_eq!(config.service_name, "/leg/soleus/shm_state");
+/// // defaults keep no history and buffer more frames than a late consumer gets
+/// assert!(config.history <= config.subscriber_buffer && config.max_subscribers >= 1);
+/// // the default root (/tmp/iceoryx2/) and prefix fit a Unix socket path; a private
+/// // prefix and root for tests do too
+/// assert!(config.check_socket_path_len().is_ok());
+/// config.prefix = Some("myodoc_".into());
+/// config.root_path = Some(std::env::temp_dir().join("myodoc"));
+/// assert!(config.check_socket_path_len().is_ok());
+/// assert!(config.iceoryx_config().is_ok());
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShmConfig {
     /// iceoryx2 service name (see [`service_name_for`]).
@@ -368,6 +398,26 @@ impl ShmConfig {
 /// set, its whole root folder. For tests and tools, when no process uses the
 /// prefix any more; refuses the shared default prefix. Returns how many
 /// `/dev/shm` entries were removed.
+///
+/// # Examples
+/// ```
+/// use myolattice::shm::{remove_iceoryx_files, ShmConfig};
+/// // the shared default prefix is refused, so other users' services stay
+/// let config = ShmConfig::new("/m/shm_state");
+/// let e = remove_iceoryx_files(&config).unwrap_err();
+/// assert_eq!(e.kind(), std::io::ErrorKind::InvalidInput);
+/// // a private prefix and root: the root folder goes too
+/// let dir = tempfile::tempdir().unwrap();
+/// let root = dir.path().join("iox");
+/// std::fs::create_dir(&root).unwrap();
+/// let config = ShmConfig {
+///     prefix: Some(format!("myodoc{}_", std::process::id())),
+///     root_path: Some(root.clone()),
+///     ..ShmConfig::new("/m/shm_state")
+/// };
+/// assert_eq!(remove_iceoryx_files(&config).unwrap(), 0); // nothing of this prefix in /dev/shm
+/// assert!(!root.exists());
+/// ```
 pub fn remove_iceoryx_files(config: &ShmConfig) -> std::io::Result<usize> {
     let prefix = match config.prefix.as_deref() {
         Some(p) if !p.is_empty() && p != "iox2_" => p,

@@ -25,6 +25,26 @@ type Svc = ipc_threadsafe::Service;
 /// consumers through an event service of the same name.
 ///
 /// See the [module docs](crate::shm) for an example.
+///
+/// # Examples
+/// ```no_run
+/// use myolattice::shm::demo::{advance, demo_state};
+/// use myolattice::shm::{service_name_for, ShmConfig, ShmLayout, ShmPublisher};
+/// let mut state = demo_state([4, 3, 2], 10);
+/// let layout = ShmLayout::for_state(&state, 0);
+/// let config = ShmConfig::new(service_name_for("/", "myolattice")?);
+/// let mut publisher = ShmPublisher::new(&config, &layout)?;
+/// assert_eq!(publisher.layout(), &layout);
+/// // one frame per step, sequence numbers counting from 0
+/// for step in 0..3 {
+///     assert_eq!(publisher.publish(&state)?, step);
+///     advance(&mut state, 1e-3);
+/// }
+/// assert_eq!(publisher.next_sequence(), 3);
+/// // a state of other sizes is refused, and nothing is published
+/// assert!(publisher.publish(&demo_state([2, 2, 2], 10)).is_err());
+/// # Ok::<(), myolattice::shm::ShmError>(())
+/// ```
 pub struct ShmPublisher {
     // Field order = drop order: ports before services before the node.
     publisher: Publisher<Svc, [ShmWord], ShmFrameHeader>,

@@ -17,6 +17,24 @@ use crate::mechanics::{FibreState, MuscleState};
 type Svc = ipc_threadsafe::Service;
 
 /// One received frame, borrowed from shared memory (zero copy) until dropped.
+///
+/// # Examples
+/// ```no_run
+/// use myolattice::shm::{ShmConfig, ShmSubscriber};
+/// use std::time::Duration;
+/// let mut subscriber = ShmSubscriber::new(&ShmConfig::new("/myolattice/shm_state"), None)?;
+/// if let Some(frame) = subscriber.wait(Duration::from_secs(1))? {
+///     let layout = *frame.layout();
+///     assert_eq!(frame.control_points().len(), layout.n_points());
+///     assert_eq!(frame.fibres().len(), layout.n_fibres as usize);
+///     // a copy that outlives the frame (the sample goes back to the publisher on drop)
+///     let state = frame.to_state();
+///     assert_eq!(state.time, frame.time());
+///     drop(frame);
+///     assert_eq!(state.fibres.len(), layout.n_fibres as usize);
+/// }
+/// # Ok::<(), myolattice::shm::ShmError>(())
+/// ```
 pub struct ShmFrame {
     sample: Sample<Svc, [ShmWord], ShmFrameHeader>,
     layout: ShmLayout,
@@ -112,6 +130,29 @@ impl ShmFrame {
 /// frame's version, sizes and model hash.
 ///
 /// See the [module docs](crate::shm) for an example.
+///
+/// # Examples
+/// ```no_run
+/// use myolattice::shm::{ShmConfig, ShmError, ShmLayout, ShmSubscriber};
+/// use std::time::Duration;
+/// // expect the layout the node's model_info announced: other frames are refused
+/// let expected = ShmLayout { lattice_size: [6, 6, 10], degrees: [3, 3, 3], n_fibres: 60, model_hash: 0 };
+/// let mut subscriber = ShmSubscriber::new(&ShmConfig::new("/myolattice/shm_state"), Some(&expected))?;
+/// let mut last = None;
+/// for _ in 0..100 {
+///     match subscriber.wait(Duration::from_millis(100)) {
+///         Ok(Some(frame)) => {
+///             // sequence numbers grow; a gap means this consumer lost frames
+///             assert!(last.is_none_or(|s| frame.sequence() > s));
+///             last = Some(frame.sequence());
+///         }
+///         Ok(None) => {} // timeout
+///         Err(ShmError::LayoutMismatch { found, .. }) => eprintln!("frame of another model: {found}"),
+///         Err(e) => return Err(e),
+///     }
+/// }
+/// # Ok::<(), myolattice::shm::ShmError>(())
+/// ```
 pub struct ShmSubscriber {
     pending: Option<ShmFrame>,
     subscriber: Subscriber<Svc, [ShmWord], ShmFrameHeader>,

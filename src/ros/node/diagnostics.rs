@@ -7,6 +7,19 @@ use crate::interfaces::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyV
 use ros2_client::Publisher;
 
 /// Messages written per topic.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::node::{MuscleStats, Published};
+/// // the status line reports what was published since the last one
+/// let last = MuscleStats::default();
+/// let mut now = last;
+/// now.published.muscle_state += 1000;
+/// now.published.fibre_states += 100;
+/// let since = |f: fn(&Published) -> u64| f(&now.published) - f(&last.published);
+/// assert_eq!((since(|p| p.muscle_state), since(|p| p.fibre_states), since(|p| p.markers)), (1000, 100, 0));
+/// assert_eq!(Published::default(), last.published);
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Published {
     /// `muscle_state`.
@@ -26,6 +39,27 @@ pub struct Published {
 }
 
 /// Per-muscle counters, reported on /diagnostics and in the status line.
+///
+/// # Examples
+/// ```
+/// use myolattice::interfaces::builtin_interfaces::Time;
+/// use myolattice::ros::node::{FaultPolicy, MuscleCore};
+/// use myolattice::ros::settings::Settings;
+/// use myolattice::ros::{load_backend, BackendSpec, BackendStepError};
+/// let mut b = load_backend(&BackendSpec { synthetic: true, ..Default::default() }).unwrap();
+/// let s = Settings::default();
+/// let mut core = MuscleCore::new("soleus".into(), b.as_ref(), &s);
+/// let policy = FaultPolicy::new(s.max_consecutive_faults, b.dt());
+/// // one good step, then one the backend reports as failed
+/// core.prepare(b.as_mut(), &s, 0.001, 0.001);
+/// let r = b.step();
+/// core.finish(b.as_mut(), r, 1, Time::default(), &s, &policy, 0.001);
+/// let failed = Err(BackendStepError::GroupCount { expected: 2, got: 0, names: String::new() });
+/// core.finish(b.as_mut(), failed, 2, Time::default(), &s, &policy, 0.002);
+/// // counted as a step error and a reset; nothing else went wrong
+/// assert_eq!((core.stats.step_errors, core.stats.faults.resets), (1, 1));
+/// assert_eq!((core.stats.non_finite_states, core.stats.publish_errors), (0, 0));
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct MuscleStats {
     /// Failed steps (and refused excitations).

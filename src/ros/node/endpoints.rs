@@ -307,6 +307,20 @@ pub fn shm_service_name(id: &NodeIdentity, muscle: Option<&str>) -> Result<Strin
 ///
 /// # Failures
 /// [`NodeError::ShmName`] when the names do not make a valid service name.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::NodeIdentity;
+/// use myolattice::ros::node::{shm_joint_service_name, shm_service_name};
+/// let id = NodeIdentity { name: "myolattice".into(), namespace: "/".into() };
+/// // next to the state service of a node's single muscle
+/// let state = shm_service_name(&id, None).unwrap();
+/// let joints = shm_joint_service_name(&id).unwrap();
+/// assert_eq!((state.as_str(), joints.as_str()), ("/myolattice/shm_state", "/myolattice/shm_joint_state"));
+/// // a node name that is no ROS name makes no service name
+/// let bad = NodeIdentity { name: "9lives".into(), namespace: "/".into() };
+/// assert!(matches!(shm_joint_service_name(&bad), Err(myolattice::ros::NodeError::ShmName { .. })));
+/// ```
 pub fn shm_joint_service_name(id: &NodeIdentity) -> Result<String, NodeError> {
     let state = shm_service_name(id, None)?;
     Ok(format!(

@@ -33,6 +33,21 @@ impl FaultPolicy {
 }
 
 /// Why persistent faults stop the node.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::node::{FaultCounters, FaultPolicy, FaultVerdict, StopReason};
+/// // limit 3, 1 ms steps: three faults within 1000 steps stop the node even with good steps between
+/// let policy = FaultPolicy::new(3, 1e-3);
+/// let mut c = FaultCounters::default();
+/// for step in [100, 400] {
+///     assert_eq!(c.record(step, &policy), FaultVerdict::Reset);
+///     c.good_step();
+/// }
+/// let FaultVerdict::Stop(why) = c.record(900, &policy) else { panic!("should stop") };
+/// assert_eq!(why, StopReason::WithinOneSecond { limit: 3 });
+/// assert_eq!(why.to_string(), "3 failed steps within 1 s of simulated time, each after a reset to rest");
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum StopReason {
     /// `limit` faults in a row, each after a reset to rest.
@@ -50,6 +65,21 @@ pub enum StopReason {
 }
 
 /// What the node does after a fault.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::node::{FaultCounters, FaultPolicy, FaultVerdict};
+/// // a limit of 1: the first fault already stops
+/// let mut c = FaultCounters::default();
+/// assert!(matches!(c.record(1, &FaultPolicy::new(1, 1e-3)), FaultVerdict::Stop(_)));
+/// // faults more than a second apart, each followed by a good step, never stop
+/// let policy = FaultPolicy::new(2, 1e-3);
+/// let mut c = FaultCounters::default();
+/// for k in 1..=5 {
+///     assert_eq!(c.record(k * 1500, &policy), FaultVerdict::Reset);
+///     c.good_step();
+/// }
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FaultVerdict {
     /// Reset the muscle to rest and go on.
@@ -59,6 +89,22 @@ pub enum FaultVerdict {
 }
 
 /// A muscle's fault counters.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::node::{FaultCounters, FaultPolicy};
+/// let policy = FaultPolicy::new(10, 1e-3);
+/// let mut c = FaultCounters::default();
+/// c.record(5, &policy);
+/// c.record(6, &policy);
+/// assert_eq!((c.consecutive, c.resets, c.window_faults), (2, 2, 2));
+/// // a good step ends the run; the resets stay counted
+/// c.good_step();
+/// assert_eq!((c.consecutive, c.resets), (0, 2));
+/// // a second later a new window starts
+/// c.record(6 + policy.window_steps, &policy);
+/// assert_eq!((c.window_start, c.window_faults), (6 + policy.window_steps, 1));
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FaultCounters {
     /// Faults since the last good step.
@@ -123,6 +169,16 @@ pub fn blame_kinematic_input(has_input: bool, prescribed: f64, good: f64) -> boo
 pub const SAVE_EVERY_STEPS: u64 = 100;
 
 /// At most one log line per interval.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::node::LogThrottle;
+/// let mut t = LogThrottle::default();
+/// // the first line goes out; then one per second
+/// let lines: Vec<f64> = (0..30).map(|k| k as f64 * 0.1).filter(|&now| t.ready(now, 1.0)).collect();
+/// assert_eq!(lines.len(), 3);
+/// assert!(lines.windows(2).all(|w| w[1] - w[0] >= 1.0));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LogThrottle {
     last: f64,

@@ -177,6 +177,25 @@ pub enum NodeError {
 }
 
 /// What `myolattice node` was asked to do.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::args::{ParamValue, RosArgs};
+/// use myolattice::ros::{BackendSpec, NodeRunOptions};
+/// // `myolattice node --synthetic --duration 2 --ros-args -r __ns:=/leg -p state_rate:=500.0`
+/// let argv = ["--ros-args", "-r", "__ns:=/leg", "-p", "state_rate:=500.0"];
+/// let opts = NodeRunOptions {
+///     backend: BackendSpec { synthetic: true, ..Default::default() },
+///     ros_args: RosArgs::parse(argv.iter().map(|s| s.to_string())).unwrap(),
+///     duration: Some(2.0),
+///     ..Default::default()
+/// };
+/// // what the node will be called and which parameters it starts with
+/// let id = opts.ros_args.node_identity("myolattice", "/").unwrap();
+/// assert_eq!(id.fully_qualified(), "/leg/myolattice");
+/// assert_eq!(opts.ros_args.parameters_for(&id).unwrap()["state_rate"], ParamValue::Double(500.0));
+/// assert!(opts.muscles.is_none() && !opts.demo);
+/// ```
 #[derive(Debug, Clone, Default)]
 pub struct NodeRunOptions {
     /// Model and mechanics config (one muscle).
@@ -278,6 +297,22 @@ fn load_muscles(entries: &[NamedSpec]) -> Result<Vec<Slot>, NodeError> {
 /// # Failures
 /// [`NodeError`] when it cannot start, or [`NodeError::Fault`] after a clean stop caused by
 /// persistent numerical faults.
+///
+/// # Examples
+/// ```no_run
+/// use myolattice::ros::{run, BackendSpec, NodeError, NodeRunOptions};
+/// // opens DDS: run it inside scripts/netns-run
+/// let opts = NodeRunOptions {
+///     backend: BackendSpec { synthetic: true, ..Default::default() },
+///     duration: Some(1.0),
+///     ..Default::default()
+/// };
+/// match run(opts) {
+///     Ok(()) => {}                                   // the duration ran out (or SIGINT)
+///     Err(NodeError::Fault(why)) => eprintln!("stopped cleanly: {why}"),
+///     Err(e) => panic!("could not run: {}", myolattice::ros::error_chain(&e)),
+/// }
+/// ```
 pub fn run(opts: NodeRunOptions) -> Result<(), NodeError> {
     let ra = &opts.ros_args;
     let id = ra.node_identity("myolattice", "/")?;

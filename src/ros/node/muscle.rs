@@ -17,6 +17,27 @@ use crate::ros::kinematics::KinematicInput;
 use crate::ros::settings::{demo_excitation, Settings};
 
 /// What a step of one muscle came to.
+///
+/// # Examples
+/// ```
+/// use myolattice::interfaces::builtin_interfaces::Time;
+/// use myolattice::ros::node::{FaultPolicy, MuscleCore, StepOutcome};
+/// use myolattice::ros::settings::Settings;
+/// use myolattice::ros::{load_backend, BackendSpec, BackendStepError};
+/// let mut b = load_backend(&BackendSpec { synthetic: true, ..Default::default() }).unwrap();
+/// let s = Settings { max_consecutive_faults: 2, ..Settings::default() };
+/// let mut core = MuscleCore::new("soleus".into(), b.as_ref(), &s);
+/// let policy = FaultPolicy::new(s.max_consecutive_faults, b.dt());
+/// let failed = || Err(BackendStepError::GroupCount { expected: 2, got: 0, names: String::new() });
+/// // a good step at 1 kHz publishes the state
+/// let r = b.step();
+/// let StepOutcome::Good(due) = core.finish(b.as_mut(), r, 1, Time::default(), &s, &policy, 0.001) else { panic!() };
+/// assert!(due.state);
+/// // a fault resets and goes on; the second in a row stops, saying why
+/// assert_eq!(core.finish(b.as_mut(), failed(), 2, Time::default(), &s, &policy, 0.002), StepOutcome::Fault { stop: None });
+/// let StepOutcome::Fault { stop: Some(why) } = core.finish(b.as_mut(), failed(), 3, Time::default(), &s, &policy, 0.003) else { panic!() };
+/// assert!(why.starts_with("soleus: 2 failed steps in a row") && why.ends_with("stopping"));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub enum StepOutcome {
     /// A good state; the `due` messages are filled.

@@ -34,6 +34,18 @@ pub fn publishes_at(rate: f64, dt: f64, step: u64) -> bool {
 }
 
 /// The steps one pass of the loop runs.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::node::{Due, Pacer};
+/// let mut p = Pacer::new(1e-3, 0, false);
+/// // 2.5 ms after the start: 2 steps due, all run
+/// assert_eq!(p.due(0.0025, 10), Due { run: 2, skipped: 0, behind: 2 });
+/// // (those 2 not run) at 52.5 ms 52 are due: at most 10 run, the rest skipped for good
+/// let d = p.due(0.0525, 10);
+/// assert_eq!(d.run + d.skipped, d.behind);
+/// assert_eq!((d.behind, d.run), (52, 10));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Due {
     /// Steps to run now.
@@ -45,6 +57,19 @@ pub struct Due {
 }
 
 /// What a `/clock` message did to sim-time pacing.
+///
+/// # Examples
+/// ```
+/// use myolattice::ros::node::{ClockEvent, Pacer};
+/// let mut p = Pacer::new(1e-3, 0, true);
+/// assert_eq!(p.stamp_ns(), None); // no /clock yet
+/// assert_eq!(p.on_clock(5_000_000_000), ClockEvent::Anchored);
+/// assert_eq!(p.on_clock(5_010_500_000), ClockEvent::Advanced);
+/// assert_eq!(p.due(0.0, 100).run, 10); // 10.5 ms of sim time: 10 whole 1 ms steps
+/// assert_eq!(p.on_clock(1_000_000_000), ClockEvent::JumpedBack); // a replay restarted
+/// assert_eq!(p.stamp_ns(), Some(1_000_000_000));
+/// assert_eq!(p.due(0.0, 100).run, 0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ClockEvent {
     /// The first message since sim time was switched on: pacing anchors on it.
