@@ -21,6 +21,25 @@ use vtk::{Field, Flavour};
 use crate::spline::BSplineSolid;
 
 /// Errors from the VTK writers. Each names the file or the offending item.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::{write_lattice_points_vtk, ExportError};
+/// use nalgebra::Vector3;
+/// let dir = tempfile::tempdir().unwrap();
+/// let pts = vec![Vector3::zeros(); 8];
+/// // A wrong extension names the path and the accepted ones.
+/// let e = write_lattice_points_vtk([2, 2, 2], &pts, &dir.path().join("l.txt")).unwrap_err();
+/// assert!(matches!(e, ExportError::Extension { .. }));
+/// assert!(e.to_string().contains("l.txt") && e.to_string().contains(".vtp"));
+/// // A NaN point names its index.
+/// let mut bad = pts.clone();
+/// bad[5].y = f64::NAN;
+/// let e = write_lattice_points_vtk([2, 2, 2], &bad, &dir.path().join("l.vtp")).unwrap_err();
+/// assert!(matches!(e, ExportError::NonFinite { index: 5, .. }));
+/// assert_eq!(e.to_string(), "point 5 is not finite");
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
     /// Reading or writing a file failed.
@@ -94,6 +113,22 @@ impl ExportError {
 
 /// Edges between neighbouring control points of an `n_u × n_v × n_w` lattice
 /// (index `i + n_u*(j + n_v*k)`), as 2-point lines: first all u-edges, then v, then w.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::lattice_edges;
+/// let [nu, nv, nw] = [4, 3, 2];
+/// let edges = lattice_edges([nu, nv, nw]);
+/// // (n_u - 1) n_v n_w u-edges, and likewise in v and w.
+/// let expected = (nu - 1) * nv * nw + nu * (nv - 1) * nw + nu * nv * (nw - 1);
+/// assert_eq!(edges.len(), expected);
+/// // Every edge joins two points one index step apart in u, v or w.
+/// for e in &edges {
+///     let d = e[1] - e[0];
+///     assert!(d == 1 || d == nu || d == nu * nv, "{e:?}");
+/// }
+/// ```
 pub fn lattice_edges(size: [usize; 3]) -> Vec<Vec<usize>> {
     let [nu, nv, nw] = size;
     let id = |i: usize, j: usize, k: usize| i + nu * (j + nv * k);
@@ -121,6 +156,30 @@ pub fn lattice_edges(size: [usize; 3]) -> Vec<Vec<usize>> {
 ///
 /// Point data: `i`, `j`, `k` (lattice indices). Cell data: `direction`
 /// (0 = u, 1 = v, 2 = w) on each edge.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::write_lattice_points_vtk;
+/// use nalgebra::Vector3;
+/// let size = [2, 2, 1];
+/// let pts: Vec<_> = (0..4).map(|n| Vector3::new((n % 2) as f64, 0.5 * (n / 2) as f64, 0.0)).collect();
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("lattice.vtk");
+/// write_lattice_points_vtk(size, &pts, &path).unwrap();
+/// // Read the legacy file back: the points, then 4 two-point lines (2 in u, 2 in v).
+/// let text = std::fs::read_to_string(&path).unwrap();
+/// let mut lines = text.lines().skip_while(|l| !l.starts_with("POINTS"));
+/// assert_eq!(lines.next(), Some("POINTS 4 double"));
+/// for p in &pts {
+///     let xyz: Vec<f64> = lines.next().unwrap().split(' ').map(|t| t.parse().unwrap()).collect();
+///     assert_eq!(xyz, [p.x, p.y, p.z]);
+/// }
+/// assert_eq!(lines.next(), Some("LINES 4 12"));
+/// // One point too few names the array.
+/// let e = write_lattice_points_vtk(size, &pts[..3], &path).unwrap_err();
+/// assert_eq!(e.to_string(), "array control points: expected 4 values, found 3");
+/// ```
 pub fn write_lattice_points_vtk(
     size: [usize; 3],
     points: &[Vector3<f64>],
@@ -199,6 +258,26 @@ pub struct SampledSolid {
 }
 
 /// Sample `eval` (returning x and the Jacobian) on a uniform grid over \[0,1\]³.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::{sample_grid, ExportError};
+/// use nalgebra::{Matrix3, Vector3};
+/// // x = (u, v², w): det J = 2v.
+/// let s = sample_grid([3, 5, 2], |u, v, w| {
+///     (Vector3::new(u, v * v, w), Matrix3::from_diagonal(&Vector3::new(1.0, 2.0 * v, 1.0)))
+/// })
+/// .unwrap();
+/// for (p, d) in s.params.iter().zip(&s.det_j) {
+///     assert!((d - 2.0 * p.y).abs() < 1e-12);
+/// }
+/// // Parameters run over [0, 1] inclusive: u fastest, first and last samples at the corners.
+/// assert_eq!(s.params[0], Vector3::zeros());
+/// assert_eq!(s.params[3 * 5 * 2 - 1], Vector3::new(1.0, 1.0, 1.0));
+/// let e = sample_grid([3, 1, 2], |u, v, w| (Vector3::new(u, v, w), Matrix3::identity()));
+/// assert!(matches!(e, Err(ExportError::Samples { samples: [3, 1, 2] })));
+/// ```
 pub fn sample_grid(
     samples: [usize; 3],
     eval: impl Fn(f64, f64, f64) -> (Vector3<f64>, Matrix3<f64>),
@@ -235,6 +314,24 @@ pub fn sample_grid(
 ///
 /// Point data: `det_J` and `uvw` (the parameters). For `.vtu` also cell data
 /// `det_J_min` (smallest det J at the cell's corners).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::{sample_grid, write_sampled_vtk};
+/// use nalgebra::{Matrix3, Vector3};
+/// let s = sample_grid([2, 2, 3], |u, v, w| (Vector3::new(u, v, w), Matrix3::identity())).unwrap();
+/// let dir = tempfile::tempdir().unwrap();
+/// let vtu = dir.path().join("s.vtu");
+/// write_sampled_vtk(&s, &vtu).unwrap();
+/// let text = std::fs::read_to_string(&vtu).unwrap();
+/// // 12 points, (2-1)(2-1)(3-1) = 2 hexahedra.
+/// assert!(text.contains("NumberOfPoints=\"12\" NumberOfCells=\"2\""));
+/// assert!(text.contains("Name=\"det_J_min\""));
+/// let vts = dir.path().join("s.vts");
+/// write_sampled_vtk(&s, &vts).unwrap();
+/// assert!(std::fs::read_to_string(&vts).unwrap().contains("WholeExtent=\"0 1 0 1 0 2\""));
+/// ```
 pub fn write_sampled_vtk(sampled: &SampledSolid, path: &Path) -> Result<(), ExportError> {
     let flavour = vtk::flavour_for(path, &["vts", "vtu"])?;
     let fields = [
@@ -299,6 +396,30 @@ pub fn write_lattice_vtk(solid: &BSplineSolid, path: &Path) -> Result<(), Export
 ///
 /// `.vtk` → legacy `STRUCTURED_GRID`; `.vts` → XML StructuredGrid; `.vtu` →
 /// XML UnstructuredGrid of hexahedra (plus cell data `det_J_min`).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::{export, spline::BSplineSolid};
+/// use nalgebra::Vector3;
+/// let hi = Vector3::new(0.02, 0.03, 0.1);
+/// let solid = BSplineSolid::from_box([4, 4, 4], [3, 3, 3], Vector3::zeros(), hi);
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("solid.vtk");
+/// export::write_solid_vtk(&solid, [3, 3, 3], &path).unwrap();
+/// // The box map is affine, so every det_J in the file is the box volume.
+/// let text = std::fs::read_to_string(&path).unwrap();
+/// assert!(text.contains("DIMENSIONS 3 3 3"));
+/// let det: Vec<f64> = text
+///     .lines()
+///     .skip_while(|l| !l.starts_with("LOOKUP_TABLE"))
+///     .skip(1)
+///     .take(27)
+///     .map(|l| l.parse().unwrap())
+///     .collect();
+/// let vol = hi.x * hi.y * hi.z;
+/// assert!(det.len() == 27 && det.iter().all(|d| (d - vol).abs() < 1e-9 * vol));
+/// ```
 pub fn write_solid_vtk(
     solid: &BSplineSolid,
     samples: [usize; 3],
@@ -309,6 +430,20 @@ pub fn write_solid_vtk(
 }
 
 /// Sample `solid` (points, det J, parameters) on a uniform grid over \[0,1\]³.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::{export::sample_solid, spline::BSplineSolid};
+/// use nalgebra::Vector3;
+/// let solid = BSplineSolid::from_box([3, 3, 3], [2, 2, 2], Vector3::zeros(), Vector3::new(1.0, 2.0, 3.0));
+/// let s = sample_solid(&solid, [3, 3, 3]).unwrap();
+/// // Each sample is the solid evaluated at its parameters.
+/// for (x, p) in s.points.iter().zip(&s.params) {
+///     assert!((x - solid.eval(p.x, p.y, p.z)).norm() < 1e-12);
+/// }
+/// assert!(s.det_j.iter().all(|d| (d - 6.0).abs() < 1e-9)); // 1·2·3
+/// ```
 pub fn sample_solid(
     solid: &BSplineSolid,
     samples: [usize; 3],
@@ -318,12 +453,38 @@ pub fn sample_solid(
 
 /// Default sample counts for a solid: 4 samples per knot span plus one, at
 /// least 9, per direction.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::{export::default_samples, spline::BSplineSolid};
+/// use nalgebra::Vector3;
+/// // Cubic with 8 control points: 8 - 3 = 5 spans → 21 samples; a single span → 9.
+/// let solid = BSplineSolid::from_box([8, 4, 2], [3, 3, 1], Vector3::zeros(), Vector3::repeat(1.0));
+/// assert_eq!(default_samples(&solid), [21, 9, 9]);
+/// ```
 pub fn default_samples(solid: &BSplineSolid) -> [usize; 3] {
     let k = solid.knots();
     [0, 1, 2].map(|a| (4 * k[a].span_count() + 1).max(9))
 }
 
 /// Files written by [`write_model_vtk`].
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::{export::write_model_vtk, spline::BSplineSolid};
+/// use nalgebra::Vector3;
+/// let solid = BSplineSolid::from_box([4, 4, 4], [3, 3, 3], Vector3::zeros(), Vector3::repeat(0.01));
+/// let dir = tempfile::tempdir().unwrap();
+/// // A legacy `.vtk` name gives two legacy files beside it, named from its stem.
+/// let files = write_model_vtk(&solid, Some([3, 3, 3]), &dir.path().join("sol.vtk")).unwrap();
+/// assert_eq!(files.lattice, dir.path().join("sol_lattice.vtk"));
+/// assert_eq!(files.solid, dir.path().join("sol_solid.vtk"));
+/// for f in [&files.lattice, &files.solid] {
+///     assert!(std::fs::read_to_string(f).unwrap().starts_with("# vtk DataFile Version 3.0\n"));
+/// }
+/// ```
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ModelVtkFiles {
     /// The control lattice (`.vtp` or `.vtk`).
@@ -340,6 +501,24 @@ pub struct ModelVtkFiles {
 /// - otherwise `OUT` is a stem: `OUT_lattice.vtp`, `OUT_solid.vts`.
 ///
 /// Missing parent folders are created. `samples = None` uses [`default_samples`].
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::{export::write_model_vtk, spline::BSplineSolid};
+/// use nalgebra::Vector3;
+/// let solid = BSplineSolid::from_box([4, 4, 4], [3, 3, 3], Vector3::zeros(), Vector3::repeat(0.01));
+/// let dir = tempfile::tempdir().unwrap();
+/// let out = dir.path().join("new/folder/");
+/// let files = write_model_vtk(&solid, None, &out).unwrap();
+/// assert_eq!(files.lattice, out.join("lattice.vtp"));
+/// // The default 9 samples per direction for a single-span cubic: 8 cells each way.
+/// let solid_text = std::fs::read_to_string(&files.solid).unwrap();
+/// assert!(solid_text.contains("WholeExtent=\"0 8 0 8 0 8\""));
+/// // 64 control points, 3 · 3·4·4 = 144 edges.
+/// let lat = std::fs::read_to_string(&files.lattice).unwrap();
+/// assert!(lat.contains("NumberOfPoints=\"64\"") && lat.contains("NumberOfLines=\"144\""));
+/// ```
 pub fn write_model_vtk(
     solid: &BSplineSolid,
     samples: Option<[usize; 3]>,

@@ -13,6 +13,18 @@ use crate::plot::{self, View};
 use crate::spline::BSplineSolid;
 
 /// Fibre quantity used to colour PNG renders.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::ColourBy;
+/// for (name, c) in [("activation", ColourBy::Activation), ("Pennation", ColourBy::Pennation),
+///                   ("force", ColourBy::ActiveForce), ("active_force", ColourBy::ActiveForce)] {
+///     assert_eq!(ColourBy::parse(name), Some(c));
+/// }
+/// assert_eq!(ColourBy::parse("colour"), None);
+/// assert_eq!(ColourBy::default(), ColourBy::Activation);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ColourBy {
     /// Activation in [0, 1].
@@ -73,6 +85,16 @@ impl ColourBy {
 }
 
 /// Options of a [`VtkSeries`].
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::{ColourBy, SeriesOptions};
+/// let o = SeriesOptions { every: 0, png_times: vec![0.1], ..Default::default() };
+/// // every = 0: PNG renders only, no VTK frames.
+/// assert_eq!((o.every, o.fibre_samples, o.colour_by), (0, 21, ColourBy::Activation));
+/// assert_eq!(o.samples, None); // the solid's default_samples
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct SeriesOptions {
     /// Parameter samples of the solid per direction (None: [`super::default_samples`]).
@@ -112,6 +134,42 @@ impl Default for SeriesOptions {
 ///
 /// The `.pvd` is rewritten after each frame (atomically), so an interrupted
 /// run leaves a series ParaView opens.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::{SeriesOptions, VtkSeries};
+/// use myolattice::mechanics::FibreState;
+/// use myolattice::spline::BSplineSolid;
+/// use nalgebra::Vector3;
+/// let rest = BSplineSolid::from_box([3, 3, 3], [2, 2, 2], Vector3::zeros(), Vector3::new(0.01, 0.01, 0.05));
+/// let dir = tempfile::tempdir().unwrap();
+/// let opts = SeriesOptions { samples: Some([3, 3, 3]), every: 2, ..Default::default() };
+/// let mut series = VtkSeries::create(dir.path(), &rest, opts).unwrap();
+/// let fibre = vec![vec![Vector3::zeros(), Vector3::new(0.0, 0.0, 0.05)]];
+/// let states = [FibreState { activation: 0.5, ..Default::default() }];
+/// // 5 steps at the rest shape, a frame every 2nd call from the first: calls 0, 2, 4.
+/// for step in 0..5 {
+///     series.observe_raw(step as f64 * 1e-3, rest.points(), &fibre, &states).unwrap();
+/// }
+/// assert_eq!(series.frame_count(), 3);
+/// let pvd = series.finish().unwrap();
+/// let text = std::fs::read_to_string(&pvd).unwrap();
+/// assert_eq!(text.matches("<DataSet ").count(), 2 * 3); // solid + fibres per frame
+/// // At rest the local volume ratio J_ratio is 1 everywhere.
+/// let solid = std::fs::read_to_string(dir.path().join("frames/solid_000002.vtu")).unwrap();
+/// let ratios: Vec<f64> = solid
+///     .split("Name=\"J_ratio\" format=\"ascii\">")
+///     .nth(1)
+///     .unwrap()
+///     .split("</DataArray>")
+///     .next()
+///     .unwrap()
+///     .split_whitespace()
+///     .map(|t| t.parse().unwrap())
+///     .collect();
+/// assert!(ratios.len() == 27 && ratios.iter().all(|r| (r - 1.0).abs() < 1e-12));
+/// ```
 #[derive(Debug)]
 pub struct VtkSeries {
     dir: PathBuf,
@@ -358,6 +416,29 @@ impl VtkSeries {
 
 /// Render fibre polylines coloured by one fibre quantity to a PNG (an
 /// orthographic view, millimetres, with a colourbar).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::{render_fibres_png, ColourBy, ExportError};
+/// use myolattice::mechanics::FibreState;
+/// use myolattice::plot::View;
+/// use nalgebra::Vector3;
+/// let fibres: Vec<Vec<Vector3<f64>>> = (0..4)
+///     .map(|i| vec![Vector3::new(0.0, i as f64 * 0.005, 0.0), Vector3::new(0.0, i as f64 * 0.005, 0.06)])
+///     .collect();
+/// let states: Vec<FibreState> = (0..4)
+///     .map(|i| FibreState { length: 0.06, activation: i as f64 / 3.0, ..Default::default() })
+///     .collect();
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("fibres.png");
+/// render_fibres_png(&path, 0.1, &fibres, &states, ColourBy::Activation, View::default()).unwrap();
+/// let bytes = std::fs::read(&path).unwrap();
+/// assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+/// // One state per fibre: a mismatch is a render error naming the file.
+/// let e = render_fibres_png(&path, 0.1, &fibres, &states[..3], ColourBy::Length, View::default());
+/// assert!(matches!(&e, Err(ExportError::Render { path: p, .. }) if p == &path));
+/// ```
 pub fn render_fibres_png(
     path: &Path,
     time: f64,

@@ -14,6 +14,25 @@ use nalgebra::Vector3;
 use super::ExportError;
 
 /// A named per-point or per-cell array.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::{vtk::{write_polylines, Field, Flavour}, ExportError};
+/// use nalgebra::Vector3;
+/// let pts = [Vector3::zeros(), Vector3::x(), Vector3::y()];
+/// let lines = vec![vec![0, 1, 2]];
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("f.vtp");
+/// let w = |cell: &[Field]| write_polylines(&path, Flavour::Xml, "t", &pts, &lines, &[], cell);
+/// w(&[Field::Scalar("force", &[2.5]), Field::Int("id", &[7])]).unwrap();
+/// assert!(std::fs::read_to_string(&path).unwrap().contains("Name=\"force\""));
+/// // One value per cell, and names VTK can read.
+/// let e = w(&[Field::Scalar("force", &[1.0, 2.0])]).unwrap_err();
+/// assert!(matches!(e, ExportError::FieldLength { expected: 1, found: 2, .. }));
+/// let e = w(&[Field::Int("fibre id", &[0])]).unwrap_err();
+/// assert!(matches!(e, ExportError::FieldName(n) if n == "fibre id"));
+/// ```
 #[derive(Debug, Clone, Copy)]
 pub enum Field<'a> {
     /// One `f64` per item (VTK `Float64`).
@@ -40,6 +59,15 @@ impl Field<'_> {
 }
 
 /// Legacy or XML flavour, chosen from a file extension.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::vtk::{flavour_for, Flavour};
+/// use std::path::Path;
+/// assert_eq!(flavour_for(Path::new("a.VTK"), &["vtp"]).unwrap(), Flavour::Legacy);
+/// assert_eq!(flavour_for(Path::new("a.vtp"), &["vtp"]).unwrap(), Flavour::Xml);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Flavour {
     /// Legacy `.vtk` ASCII (`# vtk DataFile Version 3.0`).
@@ -327,6 +355,30 @@ fn check_name(f: &Field<'_>) -> Result<(), ExportError> {
 
 /// Write a structured grid of `dims[0] × dims[1] × dims[2]` points (index
 /// `i + n0*(j + n1*k)`), legacy `STRUCTURED_GRID` or XML `.vts`.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::vtk::{write_structured_grid, Field, Flavour};
+/// use nalgebra::Vector3;
+/// let dims = [2, 3, 1];
+/// let pts: Vec<_> = (0..6).map(|n| Vector3::new((n % 2) as f64, (n / 2) as f64, 0.0)).collect();
+/// let r: Vec<f64> = pts.iter().map(|p| p.norm()).collect();
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("g.vtk");
+/// write_structured_grid(&path, Flavour::Legacy, "grid", dims, &pts, &[Field::Scalar("r", &r)])
+///     .unwrap();
+/// // Read the scalars back: the written text parses to the same values.
+/// let text = std::fs::read_to_string(&path).unwrap();
+/// assert!(text.contains("DIMENSIONS 2 3 1\nPOINTS 6 double\n"));
+/// let back: Vec<f64> = text
+///     .lines()
+///     .skip_while(|l| *l != "LOOKUP_TABLE default")
+///     .skip(1)
+///     .map(|l| l.parse().unwrap())
+///     .collect();
+/// assert_eq!(back, r);
+/// ```
 pub fn write_structured_grid(
     path: &Path,
     flavour: Flavour,
@@ -368,6 +420,24 @@ pub fn write_structured_grid(
 
 /// Write poly data made of line cells (each a point index list of ≥ 2 points),
 /// legacy `POLYDATA` with `LINES` or XML `.vtp`.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::{vtk::{write_polylines, Flavour}, ExportError};
+/// use nalgebra::Vector3;
+/// let pts: Vec<_> = (0..5).map(|i| Vector3::new(0.0, 0.0, i as f64 * 0.01)).collect();
+/// let lines = vec![vec![0, 1, 2], vec![3, 4]];
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("fibres.vtk");
+/// write_polylines(&path, Flavour::Legacy, "fibres", &pts, &lines, &[], &[]).unwrap();
+/// // LINES n size, size = sum of (count + 1) per line.
+/// let text = std::fs::read_to_string(&path).unwrap();
+/// assert!(text.contains("LINES 2 7\n3 0 1 2\n2 3 4\n"));
+/// // A line with one point, or an index past the points, names its cell.
+/// let e = write_polylines(&path, Flavour::Legacy, "f", &pts, &[vec![0, 1], vec![5, 0]], &[], &[]);
+/// assert!(matches!(e, Err(ExportError::BadCell { cell: 1 })));
+/// ```
 pub fn write_polylines(
     path: &Path,
     flavour: Flavour,
@@ -434,6 +504,21 @@ pub fn write_polylines(
 pub const VTK_HEXAHEDRON: u8 = 12;
 
 /// Hexahedral cells of a structured `dims` grid, in VTK's node order.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::vtk::grid_hexahedra;
+/// let [a, b, c] = [3, 2, 2];
+/// let cells = grid_hexahedra([a, b, c]);
+/// assert_eq!(cells.len(), (a - 1) * (b - 1) * (c - 1));
+/// // VTK order: the bottom face counter-clockwise, then the top face above it.
+/// let h = cells[1];
+/// assert_eq!(&h[..4], &[1, 2, 2 + a, 1 + a]);
+/// for i in 0..4 {
+///     assert_eq!(h[i + 4], h[i] + a * b);
+/// }
+/// ```
 pub fn grid_hexahedra(dims: [usize; 3]) -> Vec<[usize; 8]> {
     let [a, b, c] = dims;
     let id = |i: usize, j: usize, k: usize| i + a * (j + b * k);
@@ -459,6 +544,23 @@ pub fn grid_hexahedra(dims: [usize; 3]) -> Vec<[usize; 8]> {
 }
 
 /// Write an XML unstructured grid (`.vtu`) of linear hexahedra.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::vtk::{grid_hexahedra, write_hex_vtu, Field, VTK_HEXAHEDRON};
+/// use nalgebra::Vector3;
+/// let pts: Vec<_> = (0..8)
+///     .map(|n| Vector3::new((n & 1) as f64, ((n >> 1) & 1) as f64, (n >> 2) as f64))
+///     .collect();
+/// let cells = grid_hexahedra([2, 2, 2]);
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("cube.vtu");
+/// write_hex_vtu(&path, &pts, &cells, &[], &[Field::Int("cell", &[0])]).unwrap();
+/// let text = std::fs::read_to_string(&path).unwrap();
+/// assert!(text.contains("NumberOfPoints=\"8\" NumberOfCells=\"1\""));
+/// assert!(text.contains(&format!("\n          {VTK_HEXAHEDRON} \n")));
+/// ```
 pub fn write_hex_vtu(
     path: &Path,
     points: &[Vector3<f64>],
@@ -506,6 +608,21 @@ pub fn write_hex_vtu(
 }
 
 /// One entry of a ParaView `.pvd` collection.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::vtk::{write_pvd, PvdEntry};
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("series.pvd");
+/// let entries: Vec<PvdEntry> = (0..3)
+///     .map(|i| PvdEntry { time: i as f64 * 0.01, part: 0, file: format!("frames/s_{i}.vtu") })
+///     .collect();
+/// write_pvd(&path, &entries).unwrap();
+/// let text = std::fs::read_to_string(&path).unwrap();
+/// assert_eq!(text.matches("<DataSet ").count(), entries.len());
+/// assert!(text.contains("timestep=\"0.02\" group=\"\" part=\"0\" file=\"frames/s_2.vtu\""));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct PvdEntry {
     /// Time of the frame (s).
@@ -526,6 +643,21 @@ fn xml_escape(s: &str) -> String {
 /// Write a ParaView collection file (`.pvd`) listing time steps.
 ///
 /// Written to a temporary name and renamed, so a reader never sees half a file.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::{vtk::{write_pvd, PvdEntry}, ExportError};
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("s.pvd");
+/// // File names are XML-escaped.
+/// write_pvd(&path, &[PvdEntry { time: 0.0, part: 1, file: "a&b.vtp".into() }]).unwrap();
+/// assert!(std::fs::read_to_string(&path).unwrap().contains("file=\"a&amp;b.vtp\""));
+/// // A non-finite time is refused and names the part; the old file stays whole.
+/// let e = write_pvd(&path, &[PvdEntry { time: f64::NAN, part: 1, file: "x".into() }]);
+/// assert!(matches!(e, Err(ExportError::NonFinite { index: 1, .. })));
+/// assert!(std::fs::read_to_string(&path).unwrap().ends_with("</VTKFile>\n"));
+/// ```
 pub fn write_pvd(path: &Path, entries: &[PvdEntry]) -> Result<(), ExportError> {
     let tmp = path.with_extension("pvd.tmp");
     let mut out = Out::create(&tmp)?;
@@ -553,6 +685,16 @@ pub fn write_pvd(path: &Path, entries: &[PvdEntry]) -> Result<(), ExportError> {
 
 /// Pick the flavour from `path`'s extension among `allowed` XML extensions
 /// (`vtk` is always legacy).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::export::{vtk::flavour_for, ExportError};
+/// use std::path::Path;
+/// let e = flavour_for(Path::new("out/model.obj"), &["vts", "vtu"]).unwrap_err();
+/// assert!(matches!(&e, ExportError::Extension { allowed, .. } if allowed == ".vtk, .vts, .vtu"));
+/// assert_eq!(e.to_string(), "out/model.obj: unsupported extension, use one of .vtk, .vts, .vtu");
+/// ```
 pub fn flavour_for(path: &Path, allowed_xml: &[&str]) -> Result<Flavour, ExportError> {
     let ext = path
         .extension()
