@@ -117,6 +117,28 @@ use nalgebra::DMatrix;
 ///
 /// Implemented by the [`Cvsf`] and by the fitted B-spline solid, so the fibre
 /// measurements ([`super::fibre_length`], [`super::pennation`]) work on both.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fibre_length, pennation, FibreEnd, ParametricVolume};
+/// use nalgebra::{Matrix3, Vector3};
+/// // an affine slab: fibres of length 0.05 m along d, end faces spanned by y and z
+/// struct Slab { d: Vector3<f64> }
+/// impl ParametricVolume for Slab {
+///     fn point_jacobian(&self, u: f64, v: f64, w: f64) -> (Vector3<f64>, Matrix3<f64>) {
+///         let j = Matrix3::from_columns(&[self.d, Vector3::new(0.0, 0.02, 0.0), Vector3::new(0.0, 0.0, 0.01)]);
+///         (j * Vector3::new(u, v, w), j)
+///     }
+/// }
+/// let a = 0.3f64; // fibre direction at 0.3 rad to the x axis, in the x-z plane
+/// let slab = Slab { d: Vector3::new(a.cos(), 0.0, a.sin()) * 0.05 };
+/// assert!((fibre_length(&slab, 0.5, 0.5) - 0.05).abs() < 1e-12);
+/// // the face normal is x, so the fibre meets the face plane at 90° − 0.3 rad
+/// let p = pennation(&slab, 0.5, 0.5, FibreEnd::Start).unwrap();
+/// assert!((p - (std::f64::consts::FRAC_PI_2 - a)).abs() < 1e-12);
+/// // the provided `point` is the first half of `point_jacobian`
+/// assert_eq!(slab.point(1.0, 0.0, 0.0), slab.d);
+/// ```
 pub trait ParametricVolume {
     /// The point at `(u, v, w)`.
     fn point(&self, u: f64, v: f64, w: f64) -> Vector3<f64> {
@@ -131,6 +153,23 @@ pub trait ParametricVolume {
 }
 
 /// One fibre as a curve parametrised by normalised arc length.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::FibreCurve;
+/// use nalgebra::Vector3;
+/// // unevenly spaced points on a line: the curve is the segment, parametrised by arc length
+/// let pts = [Vector3::zeros(), Vector3::new(0.01, 0.0, 0.0), Vector3::new(0.03, 0.0, 0.0)];
+/// let c = FibreCurve::new(&pts).unwrap();
+/// assert!((c.length() - 0.03).abs() < 1e-15);
+/// assert!((c.node_u(1) - 1.0 / 3.0).abs() < 1e-15);
+/// let (p, d) = c.eval(0.5);
+/// assert!((p - Vector3::new(0.015, 0.0, 0.0)).norm() < 1e-15);
+/// assert!((d.norm() - c.length()).abs() < 1e-12); // |dx/dũ| = L
+/// // repeated points or a single point make no curve
+/// assert!(FibreCurve::new(&[pts[0], pts[0]]).is_none());
+/// assert!(FibreCurve::new(&pts[..1]).is_none());
+/// ```
 #[derive(Debug, Clone)]
 pub struct FibreCurve {
     spline: CubicSpline3,
@@ -295,6 +334,26 @@ fn apply(a: &Option<DMatrix<f64>>, y: Vec<Vector3<f64>>) -> Vec<Vector3<f64>> {
 }
 
 /// How the CVSF interpolates along and across fibres.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{Cvsf, CvsfMethod, NoiseLevel, ParametricVolume};
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// let exact = Cvsf::new(&set).unwrap();
+/// assert_eq!(exact.method(), CvsfMethod::Interpolating);
+/// let smooth = Cvsf::smoothed(&set, NoiseLevel::Known(1e-5)).unwrap();
+/// assert!(matches!(smooth.method(), CvsfMethod::Smoothing(c) if c.noise_sd == 1e-5));
+/// // noise-free straight fibres: both constructions give the box
+/// let want = nalgebra::Vector3::new(0.03 * 0.4, 0.01 * 0.7, 0.008 * 0.2);
+/// assert!((exact.point(0.4, 0.7, 0.2) - want).norm() < 1e-12);
+/// assert!((smooth.point(0.4, 0.7, 0.2) - want).norm() < 1e-9);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CvsfMethod {
     /// The paper's construction: not-a-knot cubic interpolation in all three directions
@@ -306,6 +365,20 @@ pub enum CvsfMethod {
 }
 
 /// Noise level for [`Cvsf::smoothed`].
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{synthetic::{DigitiseOptions, PennateMuscle}, Cvsf, CvsfMethod, NoiseLevel};
+/// let set = PennateMuscle::default().digitise(&DigitiseOptions { noise_sd: 2e-4, ..Default::default() });
+/// // a known level is used as given
+/// let known = Cvsf::smoothed(&set, NoiseLevel::Known(2e-4)).unwrap();
+/// let CvsfMethod::Smoothing(c) = known.method() else { unreachable!() };
+/// assert_eq!(c.noise_sd, 2e-4);
+/// // an estimated one comes out near the true 0.2 mm
+/// let est = Cvsf::smoothed(&set, NoiseLevel::Estimate).unwrap();
+/// let CvsfMethod::Smoothing(c) = est.method() else { unreachable!() };
+/// assert!((c.noise_sd / 2e-4 - 1.0).abs() < 0.5, "{}", c.noise_sd);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum NoiseLevel {
     /// Known standard deviation of the digitizer's error per coordinate (m).
@@ -343,6 +416,18 @@ pub struct Cvsf {
 }
 
 /// Error building a CVSF.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{Cvsf, CvsfError, FibreSet, LengthUnit};
+/// // fibres 0 and 1 of layer 0 are digitized at the same place
+/// let csv = "layer,fibre,point,x,y,z\n0,0,0,0,0,0\n0,0,1,9,0,0\n0,1,0,0,0,0\n0,1,1,9,0,0\n\
+///            1,0,0,0,0,4\n1,0,1,9,0,4\n1,1,0,0,5,4\n1,1,1,9,5,4\n";
+/// let set = FibreSet::parse_csv(csv, "twin.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// let err = Cvsf::new(&set).unwrap_err();
+/// assert!(matches!(err, CvsfError::Degenerate { distance, .. } if distance == 0.0));
+/// assert!(err.to_string().starts_with("region 'default': fibres 0 and 1 of layer 0 coincide"));
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum CvsfError {
     /// The fibre set breaks a structural rule.
@@ -382,6 +467,26 @@ const AVG_SAMPLES: usize = 33;
 const FD_STEP: f64 = 1e-6;
 
 /// A digitized point together with its CVSF parameters.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{Cvsf, ParametricVolume};
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// let cvsf = Cvsf::new(&set).unwrap();
+/// let pts = cvsf.digitised_points(&set);
+/// assert_eq!(pts.len(), set.point_count());
+/// for d in &pts {
+///     // the interpolating CVSF passes through every digitized point at its parameters
+///     assert!((cvsf.point(d.params[0], d.params[1], d.params[2]) - d.point).norm() < 1e-12);
+///     assert!(d.row >= 2); // rows of the CSV after the header
+/// }
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DigitisedPoint {
     /// The point (metres).
@@ -393,6 +498,25 @@ pub struct DigitisedPoint {
 }
 
 /// Where and why a CVSF (or a solid) folds, in terms of the digitized data.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{Cvsf, FibreSet, LengthUnit};
+/// // layer 1's middle fibre is digitized beyond its neighbour: the layer folds over
+/// let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// for l in 0..3 { for f in 0..3 { for p in 0..4 {
+///     let y = if l == 1 && f == 1 { 14 } else { 5 * f };
+///     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, y, 4 * l);
+/// }}}
+/// let set = FibreSet::parse_csv(&csv, "fold.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// let cvsf = Cvsf::new(&set).unwrap();
+/// let check = cvsf.check_det(13);
+/// assert!(!check.valid());
+/// let d = cvsf.diagnose(&set, &check, "the CVSF");
+/// assert_eq!((d.region.as_str(), d.grid, d.at), ("default", 13, check.at));
+/// assert!(d.folded_fraction > 0.0 && d.relative_det <= 0.0);
+/// assert!(d.to_string().starts_with("region 'default': the CVSF folds"));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct FoldDiagnosis {
     /// Region.
@@ -449,6 +573,23 @@ impl std::fmt::Display for FoldDiagnosis {
 }
 
 /// Result of the dense det J check of a parametric volume.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::Cvsf;
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// // the CVSF of a box is affine: det J is the same everywhere, so min / median = 1
+/// let c = Cvsf::new(&set).unwrap().check_det(9);
+/// assert!(c.valid());
+/// assert_eq!((c.grid, c.folded_fraction), (9, 0.0));
+/// assert!((c.min_relative - 1.0).abs() < 1e-9);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DetCheck {
     /// Samples per axis (the grid includes 0 and 1: faces, edges and corners).
@@ -472,6 +613,13 @@ impl DetCheck {
 pub const CHECK_GRID: usize = 25;
 
 /// Equally spaced samples of `[0, 1]` including both ends.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::unit_grid;
+/// assert_eq!(unit_grid(5), [0.0, 0.25, 0.5, 0.75, 1.0]);
+/// assert_eq!(unit_grid(0), [0.0, 1.0]); // never fewer than both ends
+/// ```
 pub fn unit_grid(n: usize) -> Vec<f64> {
     let n = n.max(2);
     (0..n).map(|i| i as f64 / (n - 1) as f64).collect()
@@ -1007,6 +1155,19 @@ fn nearest(xs: &[f64], x: f64) -> usize {
 }
 
 /// Summary of det J samples on an `n³` unit grid (index `i + n·(j + n·k)`).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::summarise_dets;
+/// // 3³ samples, all 2.0 except a fold at (i, j, k) = (2, 0, 1)
+/// let mut dets = vec![2.0; 27];
+/// dets[2 + 3 * (0 + 3 * 1)] = -1.0;
+/// let c = summarise_dets(&dets, 3);
+/// assert!(!c.valid());
+/// assert_eq!(c.at, [1.0, 0.0, 0.5]);
+/// assert_eq!(c.min_relative, -0.5); // −1 over the median 2
+/// assert_eq!(c.folded_fraction, 1.0 / 27.0);
+/// ```
 pub fn summarise_dets(dets: &[f64], n: usize) -> DetCheck {
     let mut abs: Vec<f64> = dets.iter().map(|d| d.abs()).collect();
     abs.sort_by(f64::total_cmp);
@@ -1161,6 +1322,21 @@ fn layer_spline(layer: &CvsfLayer, u: f64, pchip: bool) -> (CubicSpline3, CubicS
 }
 
 /// The CVSF at a fixed ũ.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{synthetic::PennateMuscle, Cvsf, ParametricVolume};
+/// let set = PennateMuscle::default().digitise(&Default::default());
+/// let cvsf = Cvsf::new(&set).unwrap();
+/// let slice = cvsf.slice(0.4);
+/// // the slice is the CVSF at that ũ
+/// for &(v, w) in &[(0.1, 0.9), (0.5, 0.5), (0.8, 0.25)] {
+///     assert!((slice.point(v, w) - cvsf.point(0.4, v, w)).norm() < 1e-12);
+///     let (x, j) = slice.eval(v, w);
+///     let (y, k) = cvsf.point_jacobian(0.4, v, w);
+///     assert!((x - y).norm() < 1e-12 && (j - k).norm() < 1e-9 * k.norm());
+/// }
+/// ```
 #[derive(Debug, Clone)]
 pub struct CvsfSlice {
     layers: Vec<(CubicSpline3, CubicSpline3)>,

@@ -18,6 +18,20 @@ pub const MAX_COORDINATE: f64 = 1e6;
 pub const DEFAULT_REGION: &str = "default";
 
 /// Length unit of the coordinates in a fibre file.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{FibreSet, LengthUnit};
+/// assert_eq!("mm".parse::<LengthUnit>().unwrap(), LengthUnit::Millimetre);
+/// assert_eq!(LengthUnit::default(), LengthUnit::Metre);
+/// // the same file read in millimetres is the metre reading scaled by the unit's factor
+/// let csv = "layer,fibre,point,x,y,z\n0,0,0,0,0,0\n0,0,1,12,0,0\n0,1,0,0,5,0\n0,1,1,12,5,0\n\
+///            1,0,0,0,0,3\n1,0,1,12,0,3\n1,1,0,0,5,3\n1,1,1,12,5,3\n";
+/// let m = &FibreSet::parse_csv(csv, "f.csv", LengthUnit::Metre).unwrap()[0];
+/// let mm = &FibreSet::parse_csv(csv, "f.csv", LengthUnit::Millimetre).unwrap()[0];
+/// let f = LengthUnit::Millimetre.to_metres();
+/// assert_eq!(mm.layers[1].fibres[1].points[1], m.layers[1].fibres[1].points[1] * f);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LengthUnit {
     /// SI metres (the default).
@@ -64,6 +78,19 @@ impl std::str::FromStr for LengthUnit {
 
 /// Error while reading or validating a fibre set. Every variant names the file
 /// and the row (line number in the file; the header is row 1).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{FibreSet, FibreSetError, LengthUnit};
+/// // row 3 (the header is row 1) has a non-numeric y
+/// let csv = "layer,fibre,point,x,y,z\n0,0,0,0,0,0\n0,0,1,1,two,0\n";
+/// let err = FibreSet::parse_csv(csv, "arm.csv", LengthUnit::Metre).unwrap_err();
+/// assert!(matches!(err, FibreSetError::BadValue { row: 3, field: "y", .. }));
+/// assert_eq!(err.to_string(), "arm.csv: row 3, field 'y': cannot parse 'two' as a number");
+/// // a missing column is reported against the header row
+/// let err = FibreSet::parse_csv("layer,fibre,point,x,y\n", "arm.csv", LengthUnit::Metre).unwrap_err();
+/// assert!(matches!(err, FibreSetError::MissingColumn { column: "z", .. }));
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum FibreSetError {
     /// The file could not be opened or read.
@@ -229,6 +256,17 @@ pub enum FibreSetError {
 }
 
 /// One digitized fibre: its points in order of their point index.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::Fibre;
+/// use nalgebra::Vector3;
+/// // a 3-4-5 right triangle's legs: polyline length 3 + 4, chord 5
+/// let f = Fibre::from_points(7, vec![Vector3::zeros(), Vector3::new(3.0, 0.0, 0.0), Vector3::new(3.0, 4.0, 0.0)]);
+/// assert_eq!(f.point_ids, [0, 1, 2]);
+/// assert_eq!(f.polyline_length(), 7.0);
+/// assert_eq!((f.points[2] - f.points[0]).norm(), 5.0);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fibre {
     /// Fibre index as in the file.
@@ -260,6 +298,20 @@ impl Fibre {
 }
 
 /// One layer: its fibres in order of their fibre index.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{FibreSet, LengthUnit};
+/// // layers and fibres are ordered by index whatever the row order in the file
+/// let csv = "layer,fibre,point,x,y,z\n5,1,0,0,1,1\n5,1,1,2,1,1\n5,0,0,0,0,1\n5,0,1,2,0,1\n\
+///            2,0,0,0,0,0\n2,0,1,2,0,0\n2,1,0,0,1,0\n2,1,1,2,1,0\n";
+/// let set = &FibreSet::parse_csv(csv, "f.csv", LengthUnit::Metre).unwrap()[0];
+/// let ids: Vec<i64> = set.layers.iter().map(|l| l.id).collect();
+/// assert_eq!(ids, [2, 5]);
+/// let top = &set.layers[1];
+/// assert_eq!(top.fibres.iter().map(|f| f.id).collect::<Vec<_>>(), [0, 1]);
+/// assert_eq!(top.fibres[0].rows, [4, 5]); // source rows are kept
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layer {
     /// Layer index as in the file.

@@ -16,6 +16,30 @@ use crate::spline::{
 };
 
 /// Distance between the digitized points and the fitted solid at the points' parameters.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fit_cvsf, fit_residual, Cvsf};
+/// use nalgebra::Vector3;
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// let cvsf = Cvsf::new(&set).unwrap();
+/// let (mut solid, _) = fit_cvsf(&cvsf, [4, 4, 4], [3, 3, 3]).unwrap();
+/// // shift the solid by 1 mm: every digitized point is then 1 mm from it
+/// let shift = Vector3::new(0.0, 0.0006, 0.0008);
+/// for p in solid.points_mut() {
+///     *p += shift;
+/// }
+/// let r = fit_residual(&solid, &cvsf.digitised_points(&set));
+/// assert_eq!(r.points, 36);
+/// assert!((r.rms - 1e-3).abs() < 1e-12 && (r.max - 1e-3).abs() < 1e-12);
+/// assert!(r.max_row >= 2);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FitResidual {
     /// Number of digitized points.
@@ -29,6 +53,22 @@ pub struct FitResidual {
 }
 
 /// Error fitting a fibre set.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fit_fibre_set, ArchitectureFitError};
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// // two control points along u cannot carry a cubic
+/// let err = fit_fibre_set(&set, [2, 4, 4], [3, 3, 3]).unwrap_err();
+/// assert!(matches!(err, ArchitectureFitError::Lattice { size: [2, 4, 4], .. }));
+/// assert!(err.to_string().starts_with("fit: lattice [2, 4, 4] with degrees [3, 3, 3]: knot vector u"));
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum ArchitectureFitError {
     /// The CVSF could not be built.
@@ -71,6 +111,23 @@ pub enum ArchitectureFitError {
 }
 
 /// A fibre set fitted by a B-spline solid.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::fit_fibre_set;
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// let fit = fit_fibre_set(&set, [4, 4, 4], [3, 3, 3]).unwrap();
+/// // an affine CVSF is reproduced exactly: the box's volume, no residual
+/// assert!((fit.solid.volume() / (0.03 * 0.01 * 0.008) - 1.0).abs() < 1e-10);
+/// assert_eq!(fit.residual.points, set.point_count());
+/// assert!(fit.residual.max < 1e-12 && fit.report.max_sample_residual < 1e-12);
+/// ```
 #[derive(Debug, Clone)]
 pub struct FibreFit {
     /// The fitted solid.
@@ -83,6 +140,20 @@ pub struct FibreFit {
 
 /// Samples the CVSF at the basis maxima of uniform clamped knot vectors of the
 /// given lattice `size` and `degrees` and solves `q = B⁻¹ x`.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fit_cvsf, synthetic::PennateMuscle, Cvsf, ParametricVolume};
+/// let set = PennateMuscle::default().digitise(&Default::default());
+/// let cvsf = Cvsf::new(&set).unwrap();
+/// let (solid, report) = fit_cvsf(&cvsf, [5, 5, 5], [3, 3, 3]).unwrap();
+/// assert_eq!(solid.size(), [5, 5, 5]);
+/// // the solid interpolates the CVSF at the collocation parameters (the basis maxima)
+/// let g = [0, 1, 2].map(|a| solid.knots()[a].basis_maxima());
+/// let (u, v, w) = (g[0][2], g[1][1], g[2][3]);
+/// assert!((solid.eval(u, v, w) - cvsf.point(u, v, w)).norm() < 1e-12);
+/// assert!(report.max_sample_residual < 1e-12);
+/// ```
 pub fn fit_cvsf(
     cvsf: &Cvsf,
     size: [usize; 3],
@@ -106,6 +177,27 @@ pub fn fit_cvsf(
 }
 
 /// Fit error of `solid` at digitized points.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fit_residual, Cvsf};
+/// use myolattice::spline::BSplineSolid;
+/// use nalgebra::Vector3;
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// let points = Cvsf::new(&set).unwrap().digitised_points(&set);
+/// // the box itself as a solid, and the same box 2 mm longer along x
+/// let exact = BSplineSolid::from_box([4, 4, 4], [3, 3, 3], Vector3::zeros(), Vector3::new(0.03, 0.01, 0.008));
+/// assert!(fit_residual(&exact, &points).max < 1e-12);
+/// let long = BSplineSolid::from_box([4, 4, 4], [3, 3, 3], Vector3::zeros(), Vector3::new(0.032, 0.01, 0.008));
+/// // the point at ũ = 1 moves by 2 mm, the one at ũ = 0 not at all
+/// assert!((fit_residual(&long, &points).max - 0.002).abs() < 1e-12);
+/// ```
 pub fn fit_residual(solid: &BSplineSolid, points: &[DigitisedPoint]) -> FitResidual {
     residual_of(solid, points, |i| points[i].point)
 }
@@ -138,6 +230,26 @@ pub fn fit_fibre_set(
 }
 
 /// How the noise level of the digitization is obtained.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{prepare_cvsf, CvsfMethod, FitOptions, NoiseOption};
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// // Auto keeps the paper's interpolating CVSF when it does not fold
+/// let auto = prepare_cvsf(&set, &FitOptions::default()).unwrap();
+/// assert_eq!(auto.cvsf.method(), CvsfMethod::Interpolating);
+/// // a known level always smooths, and is the lattice target
+/// let opts = FitOptions { noise: NoiseOption::Known(1e-4), ..Default::default() };
+/// let known = prepare_cvsf(&set, &opts).unwrap();
+/// assert!(matches!(known.cvsf.method(), CvsfMethod::Smoothing(_)));
+/// assert_eq!(known.noise_sd, 1e-4);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum NoiseOption {
     /// Use the interpolating CVSF (the paper's) when it passes the dense det J check;
@@ -151,6 +263,23 @@ pub enum NoiseOption {
 }
 
 /// Options of [`fit_robust`] and [`fit_auto_lattice`].
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fit_robust, FitOptions, NoiseOption, CHECK_GRID};
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// let d = FitOptions::default();
+/// assert_eq!((d.noise, d.check_grid, d.condition_limit), (NoiseOption::Auto, CHECK_GRID, 1e6));
+/// // a coarser det J check of the CVSF
+/// let fit = fit_robust(&set, [4, 4, 4], [3, 3, 3], &FitOptions { check_grid: 9, ..d }).unwrap();
+/// assert_eq!(fit.prepared.check.grid, 9);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FitOptions {
     /// Noise level.
@@ -172,6 +301,22 @@ impl Default for FitOptions {
 }
 
 /// How the solid was fitted to the CVSF.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fit_robust, FitOptions, SolidMethod};
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// // the interpolating fit of a box does not fold, so no least-squares fallback is needed
+/// let fit = fit_robust(&set, [4, 4, 4], [3, 3, 3], &FitOptions::default()).unwrap();
+/// assert_eq!(fit.fit.method, SolidMethod::Interpolating);
+/// assert!(!matches!(fit.fit.method, SolidMethod::LeastSquares { .. }));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SolidMethod {
     /// Interpolation at the basis maxima (the paper's Eq. 4).
@@ -186,6 +331,24 @@ pub enum SolidMethod {
 }
 
 /// The CVSF chosen for a fibre set, with its checks and the noise level.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{prepare_cvsf, CvsfMethod, FitOptions};
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// let p = prepare_cvsf(&set, &FitOptions::default()).unwrap();
+/// assert!(p.check.valid() && p.fold.is_none() && p.interpolating_fold.is_none());
+/// assert_eq!(p.cvsf.method(), CvsfMethod::Interpolating);
+/// assert_eq!(p.noise_estimate.points, set.point_count());
+/// // straight, evenly spaced fibres: no noise to speak of
+/// assert!(p.noise_sd < 1e-9);
+/// ```
 #[derive(Debug, Clone)]
 pub struct PreparedCvsf {
     /// The CVSF used.
@@ -207,6 +370,24 @@ pub struct PreparedCvsf {
 }
 
 /// A fitted solid with its diagnostics.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fit_prepared, prepare_cvsf, FitOptions};
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// let prep = prepare_cvsf(&set, &FitOptions::default()).unwrap();
+/// let f = fit_prepared(&prep, &set, [4, 4, 5], [3, 3, 3]).unwrap();
+/// assert!(f.check.valid());
+/// assert_eq!(f.solid.size(), [4, 4, 5]);
+/// // the interpolating CVSF passes through the points: both residuals agree
+/// assert!((f.residual.rms - f.cvsf_residual.rms).abs() < 1e-12 && f.residual.max < 1e-12);
+/// ```
 #[derive(Debug, Clone)]
 pub struct SolidFit {
     /// The solid (det J > 0 on the dense check).
@@ -226,6 +407,15 @@ pub struct SolidFit {
 }
 
 /// Noise estimates of a fibre set.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::NoiseEstimate;
+/// // the difference-based estimate wins; without any, the estimate is 0
+/// let e = NoiseEstimate { difference_sd: Some(2e-4), gcv: None, points: 100 };
+/// assert_eq!(e.sd(), 2e-4);
+/// assert_eq!(NoiseEstimate { difference_sd: None, gcv: None, points: 0 }.sd(), 0.0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NoiseEstimate {
     /// Difference-based estimate (Gasser, Sroka & Jennen-Steinmetz 1986), SD per coordinate (m):
@@ -292,6 +482,18 @@ pub fn estimate_noise(set: &FibreSet) -> NoiseEstimate {
 /// # Failures
 /// [`ArchitectureFitError::CvsfFolds`] when the CVSF that would be used folds, naming
 /// the layer, fibre and rows around the fold; [`ArchitectureFitError::Cvsf`] for bad data.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{prepare_cvsf, synthetic::{DigitiseOptions, PennateMuscle}, CvsfMethod, FitOptions, NoiseOption};
+/// let set = PennateMuscle::default().digitise(&DigitiseOptions { noise_sd: 3e-4, ..Default::default() });
+/// let opts = FitOptions { noise: NoiseOption::Estimate, check_grid: 9, ..Default::default() };
+/// let p = prepare_cvsf(&set, &opts).unwrap();
+/// assert!(matches!(p.cvsf.method(), CvsfMethod::Smoothing(_)));
+/// assert!(p.check.valid() && p.fold.is_none());
+/// // the lattice target is the estimated noise, here near the true 0.3 mm
+/// assert!((p.noise_sd / 3e-4 - 1.0).abs() < 0.3, "{}", p.noise_sd);
+/// ```
 pub fn prepare_cvsf(
     set: &FibreSet,
     opts: &FitOptions,
@@ -421,6 +623,22 @@ fn boundary_fold(dets: &[f64], n: usize) -> bool {
 
 /// Dense det J check of a solid: a uniform grid (both ends included) with at least
 /// 4 samples per knot span and `min_grid` samples per axis.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::solid_det_check;
+/// use myolattice::spline::BSplineSolid;
+/// use nalgebra::Vector3;
+/// let mut b = BSplineSolid::from_box([5, 4, 4], [3, 3, 3], Vector3::zeros(), Vector3::new(0.04, 0.02, 0.01));
+/// let c = solid_det_check(&b, 9);
+/// assert!(c.valid() && (c.min_relative - 1.0).abs() < 1e-9); // a box: det J constant
+/// assert!(c.grid >= 9);
+/// // mirrored in x: det J < 0 everywhere
+/// for p in b.points_mut() {
+///     p.x = -p.x;
+/// }
+/// assert_eq!(solid_det_check(&b, 9).folded_fraction, 1.0);
+/// ```
 pub fn solid_det_check(solid: &BSplineSolid, min_grid: usize) -> DetCheck {
     let spans = (0..3)
         .map(|a| solid.knots()[a].distinct_breakpoints().len() - 1)
@@ -471,6 +689,22 @@ fn residual_of(
 /// The CVSF's value at every digitized point's parameters (the point itself for the
 /// interpolating CVSF, its smoothed position otherwise), in the order of
 /// [`Cvsf::digitised_points`].
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{cvsf_at_points, synthetic::PennateMuscle, Cvsf, NoiseLevel};
+/// let set = PennateMuscle::default().digitise(&Default::default());
+/// let exact = Cvsf::new(&set).unwrap();
+/// let points = exact.digitised_points(&set);
+/// // the interpolating CVSF returns the points themselves
+/// let at = cvsf_at_points(&exact, &set);
+/// assert!(at.iter().zip(&points).all(|(a, d)| (a - d.point).norm() < 1e-12));
+/// // the smoothing one moves them by about the noise (0.2 mm by default)
+/// let smooth = Cvsf::smoothed(&set, NoiseLevel::Known(2e-4)).unwrap();
+/// let moved = cvsf_at_points(&smooth, &set);
+/// let rms = (moved.iter().zip(&points).map(|(a, d)| (a - d.point).norm_squared()).sum::<f64>() / points.len() as f64).sqrt();
+/// assert!(rms > 0.0 && rms < 1e-3, "{rms}");
+/// ```
 pub fn cvsf_at_points(cvsf: &Cvsf, set: &FibreSet) -> Vec<nalgebra::Vector3<f64>> {
     let mut out = Vec::with_capacity(set.point_count());
     for k in 0..cvsf.layer_count() {
@@ -515,6 +749,20 @@ fn knots_of(
 ///
 /// # Failures
 /// [`ArchitectureFitError::SolidFolds`] naming where the last solid tried folds.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fit_prepared, prepare_cvsf, synthetic::PennateMuscle, FitOptions};
+/// let m = PennateMuscle::default();
+/// let set = m.digitise(&Default::default());
+/// // one prepared CVSF serves several lattices
+/// let prep = prepare_cvsf(&set, &FitOptions { check_grid: 9, ..Default::default() }).unwrap();
+/// let small = fit_prepared(&prep, &set, [4, 4, 4], [3, 3, 3]).unwrap();
+/// let large = fit_prepared(&prep, &set, [7, 6, 6], [3, 3, 3]).unwrap();
+/// assert!(small.check.valid() && large.check.valid());
+/// // more control points follow the CVSF more closely
+/// assert!(large.cvsf_residual.rms <= small.cvsf_residual.rms);
+/// ```
 pub fn fit_prepared(
     prep: &PreparedCvsf,
     set: &FibreSet,
@@ -617,6 +865,22 @@ pub fn fit_prepared(
 }
 
 /// A fibre set fitted with the checks of [`prepare_cvsf`] and [`fit_prepared`].
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fit_robust, CvsfMethod, FitOptions, SolidMethod};
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// let r = fit_robust(&set, [4, 4, 4], [3, 3, 3], &FitOptions::default()).unwrap();
+/// assert_eq!(r.prepared.cvsf.method(), CvsfMethod::Interpolating);
+/// assert_eq!(r.fit.method, SolidMethod::Interpolating);
+/// assert!((r.fit.solid.volume() / (0.03 * 0.01 * 0.008) - 1.0).abs() < 1e-10);
+/// ```
 #[derive(Debug, Clone)]
 pub struct RobustFit {
     /// The CVSF and its checks.
@@ -648,6 +912,24 @@ pub fn fit_robust(
 }
 
 /// One lattice tried by [`fit_auto_lattice`].
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fit_auto_lattice, FitOptions};
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// let (_, trials) = fit_auto_lattice(&set, [3, 3, 3], &FitOptions::default()).unwrap();
+/// let t = &trials[0];
+/// // the smallest cubic lattice reproduces the box: accepted at once
+/// assert_eq!(t.size, [4, 4, 4]);
+/// assert!(t.rejected.is_empty() && !t.approximating);
+/// assert!(t.rms.unwrap() < 1e-9 && t.condition_number.unwrap() >= 1.0);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct LatticeTrial {
     /// Lattice size.
@@ -674,6 +956,23 @@ pub const AUTO_MAX: [usize; 3] = [10, 12, 12];
 ///
 /// # Failures
 /// As [`prepare_cvsf`]; [`ArchitectureFitError::SolidFolds`] if no lattice gives a valid solid.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fit_auto_lattice, FitOptions};
+/// # use myolattice::architecture::{FibreSet, LengthUnit};
+/// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+/// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+/// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+/// # }}}
+/// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+/// // `set`: 3 layers × 3 fibres × 4 points on a 30 × 10 × 8 mm box
+/// let (fit, trials) = fit_auto_lattice(&set, [3, 3, 2], &FitOptions::default()).unwrap();
+/// // sizes start at degree + 1, at least 4: an affine CVSF needs no more
+/// assert_eq!(trials.len(), 1);
+/// assert_eq!(fit.fit.solid.size(), [4, 4, 4]);
+/// assert!(fit.fit.cvsf_residual.rms < 1e-9);
+/// ```
 pub fn fit_auto_lattice(
     set: &FibreSet,
     degrees: [usize; 3],

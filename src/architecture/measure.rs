@@ -24,6 +24,24 @@ impl ParametricVolume for BSplineSolid {
 }
 
 /// End of a fibre.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{pennation, FibreEnd};
+/// # use myolattice::spline::BSplineSolid;
+/// # use nalgebra::Vector3;
+/// // a box L × W × H sheared so the fibres (along x) meet the u faces at atan(H / c)
+/// let (l, w, h, c) = (0.06, 0.03, 0.01, 0.02);
+/// let mut b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(l, w, h));
+/// for p in b.points_mut() {
+///     p.x += c / h * p.z;
+/// }
+/// let alpha = (h / c).atan();
+/// // both end faces are parallel: the same angle at either end
+/// for end in [FibreEnd::Start, FibreEnd::End] {
+///     assert!((pennation(&b, 0.5, 0.5, end).unwrap() - alpha).abs() < 1e-12);
+/// }
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FibreEnd {
     /// ũ = 0 (the U0 face).
@@ -33,6 +51,21 @@ pub enum FibreEnd {
 }
 
 /// The fibre through `(v, w)` (the iso-parametric u-curve) sampled at `n ≥ 2`
+/// # Examples
+/// ```
+/// use myolattice::architecture::streamline;
+/// use myolattice::spline::BSplineSolid;
+/// use nalgebra::Vector3;
+/// let b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(0.04, 0.02, 0.01));
+/// let s = streamline(&b, 0.25, 0.5, 5);
+/// assert_eq!(s.len(), 5);
+/// // on a box the u-curve is a straight line from the U0 face to the U1 face at constant (y, z)
+/// for (i, p) in s.iter().enumerate() {
+///     let want = Vector3::new(0.04 * i as f64 / 4.0, 0.02 * 0.25, 0.01 * 0.5);
+///     assert!((p - want).norm() < 1e-15);
+/// }
+/// assert_eq!(streamline(&b, 0.25, 0.5, 0).len(), 2); // at least both ends
+/// ```
 /// equally spaced values of u.
 pub fn streamline<V: ParametricVolume + ?Sized>(
     vol: &V,
@@ -61,6 +94,27 @@ pub fn fibre_length<V: ParametricVolume + ?Sized>(vol: &V, v: f64, w: f64) -> f6
     fibre_length_tol(vol, v, w, LENGTH_REL_TOL)
 }
 
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{fibre_length, fibre_length_tol};
+/// use myolattice::spline::BSplineSolid;
+/// use nalgebra::Vector3;
+/// let mut b = BSplineSolid::from_box([5, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(0.05, 0.02, 0.01));
+/// // bend the fibres: lift the middle control points in z
+/// for i in 1..4 {
+///     for k in 0..3 {
+///         for j in 0..3 {
+///             let c = b.index(i, j, k);
+///             b.points_mut()[c].z += 0.01;
+///         }
+///     }
+/// }
+/// let fine = fibre_length(&b, 0.5, 0.5);
+/// let coarse = fibre_length_tol(&b, 0.5, 0.5, 1e-4);
+/// assert!((coarse - fine).abs() <= 1e-4 * fine);
+/// assert!(fine > 0.05); // longer than the chord of the bent fibre
+/// ```
 /// [`fibre_length`] with a chosen relative tolerance.
 pub fn fibre_length_tol<V: ParametricVolume + ?Sized>(
     vol: &V,
@@ -82,6 +136,25 @@ pub fn fibre_length_tol<V: ParametricVolume + ?Sized>(
 /// angle between the fibre tangent `t = ∂x/∂u` and the tangent plane of the
 /// end face (spanned by `∂x/∂v` and `∂x/∂w`, normal `n = ∂x/∂v × ∂x/∂w`),
 /// i.e. `asin(|t̂·n̂|)` = 90° − the angle between fibre and face normal.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{pennation, FibreEnd};
+/// # use myolattice::spline::BSplineSolid;
+/// # use nalgebra::Vector3;
+/// // a box L × W × H sheared so the fibres (along x) meet the u faces at atan(H / c)
+/// let (l, w, h, c) = (0.06, 0.03, 0.01, 0.02);
+/// let mut b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(l, w, h));
+/// for p in b.points_mut() {
+///     p.x += c / h * p.z;
+/// }
+/// let alpha = (h / c).atan();
+/// assert!((pennation(&b, 0.2, 0.8, FibreEnd::Start).unwrap() - alpha).abs() < 1e-12);
+/// // an unsheared box: fibres normal to the end faces
+/// let cube = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::repeat(0.01));
+/// let right = pennation(&cube, 0.5, 0.5, FibreEnd::End).unwrap();
+/// assert!((right - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+/// ```
 /// `None` if the tangent or the face is degenerate there.
 pub fn pennation<V: ParametricVolume + ?Sized>(
     vol: &V,
@@ -101,6 +174,18 @@ pub fn pennation<V: ParametricVolume + ?Sized>(
     )
 }
 
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::angle_to_plane;
+/// use nalgebra::Vector3;
+/// use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+/// let (x, y, z) = (Vector3::x(), Vector3::y(), Vector3::z());
+/// assert!(angle_to_plane(&(x + y), &x, &y).unwrap().abs() < 1e-15); // in the plane
+/// assert!((angle_to_plane(&z, &x, &y).unwrap() - FRAC_PI_2).abs() < 1e-15); // along the normal
+/// assert!((angle_to_plane(&-(x + z), &x, &y).unwrap() - FRAC_PI_4).abs() < 1e-15); // sign-free
+/// assert_eq!(angle_to_plane(&z, &x, &(x * 2.0)), None); // a degenerate plane
+/// ```
 /// Angle between direction `t` and the plane spanned by `a` and `b` (radians, in [0, π/2]).
 pub fn angle_to_plane(t: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> Option<f64> {
     let n = a.cross(b);
@@ -138,6 +223,24 @@ pub fn sobol_seeds(n: usize) -> Vec<[f64; 2]> {
 }
 
 /// Measurements of one fibre.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::measure_fibres;
+/// # use myolattice::spline::BSplineSolid;
+/// # use nalgebra::Vector3;
+/// // a box L × W × H sheared so the fibres (along x) meet the u faces at atan(H / c)
+/// let (l, w, h, c) = (0.06, 0.03, 0.01, 0.02);
+/// let mut b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(l, w, h));
+/// for p in b.points_mut() {
+///     p.x += c / h * p.z;
+/// }
+/// let alpha = (h / c).atan();
+/// let m = measure_fibres(&b, &[[0.3, 0.6]]).unwrap()[0];
+/// assert_eq!((m.v, m.w), (0.3, 0.6));
+/// assert!((m.length - l).abs() < 1e-12); // the shear moves fibres along x, not their length
+/// assert!((m.pennation_start - alpha).abs() < 1e-12 && (m.pennation_end - alpha).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FibreMeasure {
     /// Seed parameter v.
@@ -153,6 +256,21 @@ pub struct FibreMeasure {
 }
 
 /// A fibre whose measurement is undefined.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{measure_fibres, MeasureError};
+/// use myolattice::spline::BSplineSolid;
+/// use nalgebra::Vector3;
+/// // a box flattened to zero thickness: fibres have a length but the end faces no area
+/// let mut b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(0.04, 0.02, 0.01));
+/// for p in b.points_mut() {
+///     p.z = 0.0;
+/// }
+/// let err = measure_fibres(&b, &[[0.5, 0.25]]).unwrap_err();
+/// assert_eq!(err, MeasureError::Degenerate { v: 0.5, w: 0.25, end: "start" });
+/// assert!(err.to_string().contains("(v, w) = (0.500000, 0.250000)"));
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MeasureError {
     /// Degenerate tangent or end face.
@@ -177,6 +295,28 @@ pub enum MeasureError {
     },
 }
 
+/// Measures length and both pennation angles of the fibre through each seed.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{measure_fibres, sobol_seeds};
+/// # use myolattice::spline::BSplineSolid;
+/// # use nalgebra::Vector3;
+/// // a box L × W × H sheared so the fibres (along x) meet the u faces at atan(H / c)
+/// let (l, w, h, c) = (0.06, 0.03, 0.01, 0.02);
+/// let mut b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(l, w, h));
+/// for p in b.points_mut() {
+///     p.x += c / h * p.z;
+/// }
+/// let alpha = (h / c).atan();
+/// let seeds = sobol_seeds(8);
+/// let m = measure_fibres(&b, &seeds).unwrap();
+/// assert_eq!(m.len(), 8);
+/// for (f, s) in m.iter().zip(&seeds) {
+///     assert_eq!([f.v, f.w], *s);
+///     assert!((f.length - l).abs() < 1e-12 && (f.pennation_end - alpha).abs() < 1e-12);
+/// }
+/// ```
 /// Measures length and both pennation angles of the fibre through each seed.
 pub fn measure_fibres<V: ParametricVolume + ?Sized>(
     vol: &V,
@@ -211,6 +351,17 @@ pub fn measure_fibres<V: ParametricVolume + ?Sized>(
 }
 
 /// Summary statistics of a sample.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::Stats;
+/// let s = Stats::of([1.0, 2.0, 3.0, 4.0]);
+/// assert_eq!((s.n, s.mean, s.min, s.max), (4, 2.5, 1.0, 4.0));
+/// // sample SD: Σ(x − 2.5)² = 5, over n − 1 = 3
+/// assert!((s.sd - (5.0f64 / 3.0).sqrt()).abs() < 1e-15);
+/// assert_eq!(Stats::of([7.0]).sd, 0.0);
+/// assert_eq!(Stats::of(std::iter::empty()).n, 0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
     /// Sample size.
@@ -256,6 +407,25 @@ impl Stats {
 }
 
 /// Summary of a set of fibre measurements.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{measure_fibres, sobol_seeds, FibreSummary};
+/// # use myolattice::spline::BSplineSolid;
+/// # use nalgebra::Vector3;
+/// // a box L × W × H sheared so the fibres (along x) meet the u faces at atan(H / c)
+/// let (l, w, h, c) = (0.06, 0.03, 0.01, 0.02);
+/// let mut b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(l, w, h));
+/// for p in b.points_mut() {
+///     p.x += c / h * p.z;
+/// }
+/// let alpha = (h / c).atan();
+/// let s = FibreSummary::of(&measure_fibres(&b, &sobol_seeds(16)).unwrap());
+/// assert_eq!(s.length_m.n, 16);
+/// assert!((s.length_m.mean - l).abs() < 1e-12 && s.length_m.sd < 1e-12);
+/// // angles are summarised in degrees
+/// assert!((s.pennation_start_deg.mean - alpha.to_degrees()).abs() < 1e-9);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FibreSummary {
     /// Fibre length (m).

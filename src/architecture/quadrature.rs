@@ -17,6 +17,16 @@ const GL10_W: [f64; 5] = [
 ];
 
 /// Fixed 10-point Gauss–Legendre rule on `[a, b]` (exact for polynomials of degree ≤ 19).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::gauss_legendre_10;
+/// // exact up to degree 19: ∫₀² x¹⁹ dx = 2²⁰ / 20
+/// let got = gauss_legendre_10(&|x: f64| x.powi(19), 0.0, 2.0);
+/// assert!((got / (2f64.powi(20) / 20.0) - 1.0).abs() < 1e-14);
+/// // and close for smooth functions: ∫₀^π sin = 2
+/// assert!((gauss_legendre_10(&f64::sin, 0.0, std::f64::consts::PI) - 2.0).abs() < 1e-12);
+/// ```
 pub fn gauss_legendre_10(f: &impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
     let c = 0.5 * (a + b);
     let h = 0.5 * (b - a);

@@ -23,6 +23,19 @@ const LOG_LAMBDA: (f64, f64) = (-12.0, 9.0);
 const GRID: usize = 85;
 
 /// One fibre prepared for smoothing: the spectral decomposition of its penalty.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::FibreSmoother;
+/// use nalgebra::Vector3;
+/// let y: Vec<_> = [0.0, 0.3, 1.1, 1.5, 2.6, 3.0].iter().map(|&x: &f64| Vector3::new(x, x.sin(), 0.0)).collect();
+/// let s = FibreSmoother::new(&y).unwrap();
+/// // λ = 0 interpolates: no residual, n degrees of freedom
+/// assert!(s.rss(0.0) < 1e-18 && (s.trace(0.0) - 6.0).abs() < 1e-9);
+/// // λ → ∞ leaves the straight lines, the penalty's 2-dimensional null space
+/// assert!((s.trace(1e12) - 2.0).abs() < 1e-6);
+/// assert!(s.rss(1.0) > s.rss(0.01)); // the residual grows with λ
+/// ```
 #[derive(Debug, Clone)]
 pub struct FibreSmoother {
     /// Chord-length nodes, un-normalised (m).
@@ -191,6 +204,22 @@ fn spectral_penalty(t: &[f64]) -> Option<(Vec<f64>, DMatrix<f64>)> {
 
 /// A linear smoother across a fixed set of nodes (fibres of a layer, or layers): the
 /// cubic smoothing spline's node values `A(λ) y`, for data given later.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::NodeSmoother;
+/// use nalgebra::Vector3;
+/// let sm = NodeSmoother::new(&[0.0, 0.2, 0.5, 0.6, 1.0]);
+/// // λ = 0 is the identity; any λ keeps straight lines (rows of A sum to 1)
+/// assert!((sm.matrix(0.0) - nalgebra::DMatrix::identity(5, 5)).norm() < 1e-12);
+/// let a = sm.matrix(0.3);
+/// for r in 0..5 {
+///     assert!((a.row(r).sum() - 1.0).abs() < 1e-12);
+/// }
+/// let line: Vec<_> = [0.0, 0.2, 0.5, 0.6, 1.0].iter().map(|&t| Vector3::new(t, 2.0 * t, 1.0)).collect();
+/// let (rss, tr) = sm.rss_trace(&line, 10.0);
+/// assert!(rss < 1e-20 && tr > 2.0 && tr < 5.0);
+/// ```
 #[derive(Debug, Clone)]
 pub struct NodeSmoother {
     mu: Vec<f64>,
@@ -239,6 +268,18 @@ impl NodeSmoother {
 
 /// λ minimising the pooled unbiased risk `Σ RSS + 2σ² · 3 · tr A` of several data sets
 /// (each one value per node of its smoother); 0 if `sd` is 0.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{choose_across, synthetic::SplitMix64, NodeSmoother};
+/// use nalgebra::Vector3;
+/// let t: Vec<f64> = (0..9).map(|i| i as f64 / 8.0).collect();
+/// let sm = NodeSmoother::new(&t);
+/// let mut rng = SplitMix64::new(3);
+/// let y: Vec<_> = t.iter().map(|&x| Vector3::new(x, 0.0, 0.0) + Vector3::new(0.0, rng.normal(), 0.0) * 0.05).collect();
+/// assert_eq!(choose_across(&[(&sm, y.clone())], 0.0), 0.0); // no noise: interpolate
+/// assert!(choose_across(&[(&sm, y)], 0.05) > 0.0);
+/// ```
 pub fn choose_across(sets: &[(&NodeSmoother, Vec<Vector3<f64>>)], sd: f64) -> f64 {
     if !(sd > 0.0) {
         return 0.0;
@@ -260,6 +301,22 @@ pub fn choose_across(sets: &[(&NodeSmoother, Vec<Vector3<f64>>)], sd: f64) -> f6
 /// perturbs) has variance `σ² (1 + a² + b²)` per coordinate for a locally straight
 /// fibre (`a`, `b` the interpolation weights). Pooled: `σ̂² = Σ|e|² / (3 Σ (1 + a² + b²))`.
 /// `None` without any fibre of 3 or more points.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::estimate_noise_differences;
+/// use nalgebra::Vector3;
+/// // 7 evenly spaced points along x, alternately ±δ in y: every interior point is 2δ off
+/// // the chord of its neighbours (a = b = ½), so σ̂² = 4δ² / (3 · 1.5)
+/// let d = 1e-4;
+/// let zigzag: Vec<_> = (0..7).map(|i| Vector3::new(0.01 * i as f64, if i % 2 == 0 { d } else { -d }, 0.0)).collect();
+/// let (sd, n) = estimate_noise_differences([zigzag.as_slice()].into_iter()).unwrap();
+/// assert_eq!(n, 5);
+/// assert!((sd - d * (8.0f64 / 9.0).sqrt()).abs() < 1e-12);
+/// // two-point fibres carry no information
+/// let short = [Vector3::zeros(), Vector3::x()];
+/// assert!(estimate_noise_differences([short.as_slice()].into_iter()).is_none());
+/// ```
 pub fn estimate_noise_differences<'a>(
     fibres: impl Iterator<Item = &'a [Vector3<f64>]>,
 ) -> Option<(f64, usize)> {
@@ -338,6 +395,32 @@ fn natural_spline(x: &[f64], y: &[Vector3<f64>]) -> CubicSpline3 {
 }
 
 /// How the smoothing parameter of a region was chosen.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::choose_known_noise;
+/// # use myolattice::architecture::{synthetic::SplitMix64, FibreSmoother};
+/// # use nalgebra::Vector3;
+/// // 5 fibres of 12 points each on gentle arcs, with Gaussian noise of SD 0.5 mm per coordinate
+/// let mut rng = SplitMix64::new(7);
+/// let fibres: Vec<FibreSmoother> = (0..5)
+///     .map(|f| {
+///         let pts: Vec<Vector3<f64>> = (0..12)
+///             .map(|i| {
+///                 let x = 0.005 * i as f64;
+///                 Vector3::new(x, 0.01 * f as f64 + 2.0 * x * x, 0.0)
+///                     + Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 5e-4
+///             })
+///             .collect();
+///         FibreSmoother::new(&pts).unwrap()
+///     })
+///     .collect();
+/// let c = choose_known_noise(&fibres, 5e-4);
+/// assert_eq!((c.noise_sd, c.points), (5e-4, 60));
+/// // between the 5 straight lines (2 each) and interpolation (12 each)
+/// assert!(c.effective_parameters > 10.0 && c.effective_parameters < 60.0);
+/// assert!(c.lambda > 0.0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SmoothingChoice {
     /// Dimensionless smoothing parameter (chord length normalised per fibre).
@@ -401,6 +484,32 @@ fn minimise(f: impl Fn(f64) -> f64) -> f64 {
 
 /// GCV choice of one λ for all fibres: minimises `N·RSS(λ) / (N − T(λ))²` with
 /// `N = 3 Σ nᵢ` and `T = 3 Σ tr Aᵢ(λ)`. `None` if no fibre has more than 2 points.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::choose_gcv;
+/// # use myolattice::architecture::{synthetic::SplitMix64, FibreSmoother};
+/// # use nalgebra::Vector3;
+/// // 5 fibres of 12 points each on gentle arcs, with Gaussian noise of SD 0.5 mm per coordinate
+/// let mut rng = SplitMix64::new(7);
+/// let fibres: Vec<FibreSmoother> = (0..5)
+///     .map(|f| {
+///         let pts: Vec<Vector3<f64>> = (0..12)
+///             .map(|i| {
+///                 let x = 0.005 * i as f64;
+///                 Vector3::new(x, 0.01 * f as f64 + 2.0 * x * x, 0.0)
+///                     + Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 5e-4
+///             })
+///             .collect();
+///         FibreSmoother::new(&pts).unwrap()
+///     })
+///     .collect();
+/// let c = choose_gcv(&fibres).unwrap();
+/// // the noise SD estimated at the GCV optimum is near the true 0.5 mm
+/// assert!((c.noise_sd / 5e-4 - 1.0).abs() < 0.4, "{}", c.noise_sd);
+/// let line = FibreSmoother::new(&[Vector3::zeros(), Vector3::x()]).unwrap();
+/// assert!(choose_gcv(&[line]).is_none());
+/// ```
 pub fn choose_gcv(fibres: &[FibreSmoother]) -> Option<SmoothingChoice> {
     let n: usize = fibres.iter().map(|f| f.len()).sum();
     let free: usize = fibres.iter().map(|f| f.len().saturating_sub(2)).sum();
@@ -428,6 +537,33 @@ pub fn choose_gcv(fibres: &[FibreSmoother]) -> Option<SmoothingChoice> {
 
 /// Choice of one λ for all fibres when the noise SD per coordinate is known: minimises
 /// the unbiased risk estimate `RSS(λ) + 2σ² T(λ)` (Mallows' C_L; Craven & Wahba 1979).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::choose_known_noise;
+/// # use myolattice::architecture::{synthetic::SplitMix64, FibreSmoother};
+/// # use nalgebra::Vector3;
+/// // 5 fibres of 12 points each on gentle arcs, with Gaussian noise of SD 0.5 mm per coordinate
+/// let mut rng = SplitMix64::new(7);
+/// let fibres: Vec<FibreSmoother> = (0..5)
+///     .map(|f| {
+///         let pts: Vec<Vector3<f64>> = (0..12)
+///             .map(|i| {
+///                 let x = 0.005 * i as f64;
+///                 Vector3::new(x, 0.01 * f as f64 + 2.0 * x * x, 0.0)
+///                     + Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 5e-4
+///             })
+///             .collect();
+///         FibreSmoother::new(&pts).unwrap()
+///     })
+///     .collect();
+/// // no noise: interpolate (λ = 0, every point a degree of freedom)
+/// let exact = choose_known_noise(&fibres, 0.0);
+/// assert_eq!(exact.lambda, 0.0);
+/// assert!((exact.effective_parameters - 60.0).abs() < 1e-6);
+/// // more noise, more smoothing
+/// assert!(choose_known_noise(&fibres, 1e-3).lambda > choose_known_noise(&fibres, 2e-4).lambda);
+/// ```
 pub fn choose_known_noise(fibres: &[FibreSmoother], noise_sd: f64) -> SmoothingChoice {
     let n: usize = fibres.iter().map(|f| f.len()).sum();
     let s2 = noise_sd * noise_sd;

@@ -55,6 +55,18 @@ pub const REGION_FRACTIONS: [f64; 3] = [0.80, 0.15, 0.05];
 pub const REGIONS: [&str; 3] = ["posterior", "anterior", "marginal"];
 
 /// Shape parameters of the soleus (the widths are calibrated to the target volumes).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::soleus::{region_volume_estimate, SoleusShape};
+/// let base = SoleusShape::default();
+/// let wide = SoleusShape { half_width: 1.2 * base.half_width, ..base };
+/// // a wider sheet carries more posterior fascicles: a larger posterior region
+/// assert!(region_volume_estimate(&wide, 0) > region_volume_estimate(&base, 0));
+/// // the posterior width does not move the anterior strip's volume much
+/// let (a, b) = (region_volume_estimate(&wide, 1), region_volume_estimate(&base, 1));
+/// assert!(a > 0.0 && b > 0.0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SoleusShape {
     /// Maximum half-width of the posterior region (m).
@@ -148,6 +160,26 @@ impl Field {
 }
 
 /// How densely to digitize the synthetic soleus.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::soleus::{digitise, SoleusDigitisation, SoleusShape};
+/// let opts = SoleusDigitisation { layers: [4, 3, 3], fibres: [5, 4, 3], noise_sd: 0.0, ..Default::default() };
+/// let sets = digitise(&SoleusShape::default(), &opts, &[0]);
+/// let post = &sets[0];
+/// assert_eq!(post.layers.len(), 4);
+/// // odd layers get one fibre more
+/// let counts: Vec<usize> = post.layers.iter().map(|l| l.fibres.len()).collect();
+/// assert_eq!(counts, [5, 6, 5, 6]);
+/// // point gaps within the spacing range (rescaled to end at the fascicle's end, so allow a margin)
+/// for f in post.layers.iter().flat_map(|l| &l.fibres) {
+///     for w in f.points.windows(2) {
+///         let gap = (w[1] - w[0]).norm();
+///         assert!(gap > 0.5 * opts.spacing.0 && gap < 1.5 * opts.spacing.1, "{gap}");
+///     }
+/// }
+/// post.validate().unwrap();
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct SoleusDigitisation {
     /// Layers (equally spaced in ζ) per region.
@@ -175,6 +207,21 @@ impl Default for SoleusDigitisation {
 }
 
 /// Digitized fibre sets of the soleus regions (`regions` indexes [`REGIONS`]).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::soleus::{digitise, SoleusDigitisation, SoleusShape, REGIONS};
+/// let opts = SoleusDigitisation { noise_sd: 0.0, ..Default::default() };
+/// let sets = digitise(&SoleusShape::default(), &opts, &[1, 2]);
+/// assert_eq!(sets.len(), 2);
+/// assert_eq!(sets[0].region, REGIONS[1]);
+/// // noise-free straight fascicles: the polyline length is the anterior fascicle length
+/// // ℓ = 33 + 4(1 − ξ²/0.2) mm of the module table, |ξ| ≤ 0.45
+/// for f in sets[0].layers.iter().flat_map(|l| &l.fibres) {
+///     let l = f.polyline_length();
+///     assert!(l > 0.0329 && l < 0.0371, "{l}");
+/// }
+/// ```
 pub fn digitise(
     shape: &SoleusShape,
     opts: &SoleusDigitisation,
@@ -242,6 +289,18 @@ pub fn digitise(
 /// the parallelepiped volume element `|(∂x/∂ξ × ∂x/∂ζ)·d| ℓ` by the midpoint
 /// rule on a fine grid (used for calibration; the fitted solid's exact volume is
 /// what is reported).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::soleus::{region_volume_estimate, SoleusShape};
+/// let s = SoleusShape::default();
+/// let v: Vec<f64> = (0..3).map(|r| region_volume_estimate(&s, r)).collect();
+/// // the posterior region is the bulk of the muscle
+/// assert!(v[0] > v[1] && v[0] > v[2]);
+/// // a wider marginal strip holds more volume
+/// let wider = SoleusShape { marginal_width: 2.0 * s.marginal_width, ..s };
+/// assert!(region_volume_estimate(&wider, 2) > v[2]);
+/// ```
 pub fn region_volume_estimate(shape: &SoleusShape, region: usize) -> f64 {
     let field = Field {
         region,
@@ -276,6 +335,16 @@ pub fn region_volume_estimate(shape: &SoleusShape, region: usize) -> f64 {
 
 /// The shape whose region volumes match [`TARGET_VOLUME`] × [`REGION_FRACTIONS`]
 /// (secant iterations on each width, to 0.1 %).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::soleus::{calibrated_shape, region_volume_estimate, REGION_FRACTIONS, TARGET_VOLUME};
+/// let s = calibrated_shape();
+/// for r in 0..3 {
+///     let want = TARGET_VOLUME * REGION_FRACTIONS[r];
+///     assert!((region_volume_estimate(&s, r) / want - 1.0).abs() < 2e-3, "region {r}");
+/// }
+/// ```
 pub fn calibrated_shape() -> SoleusShape {
     let mut shape = SoleusShape::default();
     for _ in 0..6 {

@@ -28,6 +28,29 @@ use nalgebra::Vector3;
 use super::fibre_set::{Fibre, FibreSet, Layer};
 
 /// A small deterministic pseudo-random generator (SplitMix64) for synthetic data.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::synthetic::SplitMix64;
+/// // deterministic: the same seed, the same stream
+/// let (mut a, mut b) = (SplitMix64::new(42), SplitMix64::new(42));
+/// assert!((0..100).all(|_| a.next_u64() == b.next_u64()));
+/// // uniform draws in [0, 1) with mean ½, normal draws with mean 0 and variance 1
+/// let mut r = SplitMix64::new(1);
+/// let n = 20_000;
+/// let u: Vec<f64> = (0..n).map(|_| r.uniform()).collect();
+/// assert!(u.iter().all(|x| (0.0..1.0).contains(x)));
+/// assert!((u.iter().sum::<f64>() / n as f64 - 0.5).abs() < 0.01);
+/// let z: Vec<f64> = (0..n).map(|_| r.normal()).collect();
+/// let mean = z.iter().sum::<f64>() / n as f64;
+/// let var = z.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+/// assert!(mean.abs() < 0.03 && (var - 1.0).abs() < 0.05);
+/// // a shuffle is a permutation
+/// let mut v: Vec<u32> = (0..50).collect();
+/// r.shuffle(&mut v);
+/// v.sort();
+/// assert_eq!(v, (0..50).collect::<Vec<_>>());
+/// ```
 #[derive(Debug, Clone)]
 pub struct SplitMix64(u64);
 
@@ -68,6 +91,24 @@ impl SplitMix64 {
 }
 
 /// The analytic pennate muscle (see the module docs). Lengths in metres, angles in radians.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::synthetic::PennateMuscle;
+/// // unbent: fibres are straight segments between y = 0 and y = h₀ + k x
+/// let m = PennateMuscle { bend_radius: f64::INFINITY, ..Default::default() };
+/// let s = 0.02;
+/// let t = m.planar_length(s);
+/// let end = m.point(s, t, 0.01);
+/// assert!((end.y - (m.h0 + m.slope * end.x)).abs() < 1e-15);
+/// assert_eq!(m.fibre_length(s, 0.01), t);
+/// assert_eq!(m.pennation_start(s, 0.0), m.alpha); // against the flat deep aponeurosis
+/// // no bend: the volume is the section swept over the width
+/// assert!((m.volume() - m.section_area() * m.width).abs() < 1e-18);
+/// // bending around R lengthens the outer fibres by (R + z)/R along x
+/// let bent = PennateMuscle::default();
+/// assert!(bent.fibre_length(s, bent.width) > bent.fibre_length(s, 0.0));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PennateMuscle {
     /// Fibre angle α to the deep aponeurosis in the planar frame.
@@ -98,6 +139,22 @@ impl Default for PennateMuscle {
 }
 
 /// How to digitize a [`PennateMuscle`].
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::synthetic::{DigitiseOptions, PennateMuscle};
+/// let m = PennateMuscle::default();
+/// let opts = DigitiseOptions { fibres_per_layer: vec![4, 5, 4], noise_sd: 0.0, ..Default::default() };
+/// let set = m.digitise(&opts);
+/// assert_eq!(set.layers.iter().map(|l| l.fibres.len()).collect::<Vec<_>>(), [4, 5, 4]);
+/// // layer 0 at z = W, fibre 0 at s = 0: its first point is the fibre's start
+/// let first = set.layers[0].fibres[0].points[0];
+/// assert!((first - m.point(0.0, 0.0, m.width)).norm() < 1e-15);
+/// // noise-free points lie on the fibre, so the polyline is a little shorter than the helix
+/// let f = &set.layers[0].fibres[0];
+/// let l = m.fibre_length(0.0, m.width);
+/// assert!(f.polyline_length() <= l && f.polyline_length() > 0.999 * l);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct DigitiseOptions {
     /// Number of fibres in each layer (the number of layers is its length).
@@ -267,6 +324,26 @@ impl PennateMuscle {
 }
 
 /// CSV text of `sets` with the data rows in random order (header first).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{synthetic::{shuffled_csv, PennateMuscle}, FibreSet, LengthUnit};
+/// let set = PennateMuscle::default().digitise(&Default::default());
+/// let sets = std::slice::from_ref(&set);
+/// let text = shuffled_csv(sets, 9);
+/// let ordered = FibreSet::to_csv_string(sets, &[]);
+/// assert_ne!(text, ordered);
+/// // the reader orders rows by their indices: the same points come back as from the
+/// // ordered text (both written with 8 decimals of a metre, so within 5 nm of the set)
+/// let back = FibreSet::parse_csv(&text, "shuffled.csv", LengthUnit::Metre).unwrap();
+/// let want = FibreSet::parse_csv(&ordered, "ordered.csv", LengthUnit::Metre).unwrap();
+/// for ((a, b), c) in back[0].layers.iter().zip(&want[0].layers).zip(&set.layers) {
+///     for ((fa, fb), fc) in a.fibres.iter().zip(&b.fibres).zip(&c.fibres) {
+///         assert_eq!(fa.points, fb.points);
+///         assert!(fa.points.iter().zip(&fc.points).all(|(p, q)| (p - q).amax() <= 5e-9 + 1e-15));
+///     }
+/// }
+/// ```
 pub fn shuffled_csv(sets: &[FibreSet], seed: u64) -> String {
     let text = FibreSet::to_csv_string(sets, &[]);
     let mut lines: Vec<&str> = text.lines().collect();
@@ -306,6 +383,24 @@ pub fn shuffled_csv(sets: &[FibreSet], seed: u64) -> String {
 /// - volume `∫₀ᵂ A(z) dz`, with `A(z)` the area of the planar section (two straight
 ///   fibres, the deep segment and the parabolic superficial arc; Green's theorem, exact),
 ///   integrated by 10-point Gauss–Legendre on 16 panels.
+///
+/// # Examples
+/// ```
+/// # use myolattice::architecture::synthetic::PennateHalf;
+/// // a parallelogram section: fibres at 30° between two flat, parallel aponeuroses 10 mm apart
+/// let a = 30f64.to_radians();
+/// let half = PennateHalf {
+///     extent: 0.05, width: 0.02, alpha: (a, a), thickness: (0.01, 0.0, 0.0),
+///     phi: (1.0, 1.0), deep_curvature: 0.0, side: 1.0,
+/// };
+/// // length h₀ / sin α, both angles α, volume S·h₀·W
+/// assert!((half.fibre_length(0.01, 0.005).unwrap() - 0.02).abs() < 1e-15);
+/// assert!((half.pennation_start(0.01, 0.005) - a).abs() < 1e-12);
+/// assert!((half.pennation_end(0.01, 0.005).unwrap() - a).abs() < 1e-12);
+/// assert!((half.volume().unwrap() / (0.05 * 0.01 * 0.02) - 1.0).abs() < 1e-12);
+/// let end = half.point(0.01, 0.02, 0.005);
+/// assert!((end - nalgebra::Vector3::new(0.01 + 0.02 * a.cos(), 0.01, 0.005)).norm() < 1e-15);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PennateHalf {
     /// Extent S of the deep aponeurosis along x (m).
@@ -446,6 +541,30 @@ impl PennateHalf {
 }
 
 /// How a family case is digitized.
+///
+/// # Examples
+/// ```
+/// # use myolattice::architecture::synthetic::PennateHalf;
+/// // a parallelogram section: fibres at 30° between two flat, parallel aponeuroses 10 mm apart
+/// let a = 30f64.to_radians();
+/// let half = PennateHalf {
+///     extent: 0.05, width: 0.02, alpha: (a, a), thickness: (0.01, 0.0, 0.0),
+///     phi: (1.0, 1.0), deep_curvature: 0.0, side: 1.0,
+/// };
+/// # use myolattice::architecture::synthetic::{AnalyticMuscle, FamilyDigitise};
+/// let d = FamilyDigitise {
+///     fibres_per_layer: vec![5, 6, 5, 6], points: (5, 8), noise_sd: 0.0,
+///     cluster_probability: 0.0, gap_probability: 0.0,
+/// };
+/// let m = AnalyticMuscle { halves: vec![half], digitise: vec![d], wedge_ratio: 1.0 };
+/// let set = m.digitised(3).remove(0);
+/// assert_eq!(set.region, "half0");
+/// for (l, &nf) in set.layers.iter().zip(&m.digitise[0].fibres_per_layer) {
+///     assert_eq!(l.fibres.len(), nf);
+///     // noise-free points on straight fibres: every polyline is the fibre, h₀ / sin α long
+///     assert!(l.fibres.iter().all(|f| (f.polyline_length() - 0.02).abs() < 1e-12));
+/// }
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct FamilyDigitise {
     /// Number of fibres in each layer (number of layers = its length).
@@ -461,6 +580,28 @@ pub struct FamilyDigitise {
 }
 
 /// A random analytic muscle: one or two [`PennateHalf`] blocks with their digitizations.
+///
+/// # Examples
+/// ```
+/// # use myolattice::architecture::synthetic::PennateHalf;
+/// // a parallelogram section: fibres at 30° between two flat, parallel aponeuroses 10 mm apart
+/// let a = 30f64.to_radians();
+/// let half = PennateHalf {
+///     extent: 0.05, width: 0.02, alpha: (a, a), thickness: (0.01, 0.0, 0.0),
+///     phi: (1.0, 1.0), deep_curvature: 0.0, side: 1.0,
+/// };
+/// # use myolattice::architecture::synthetic::{AnalyticMuscle, FamilyDigitise};
+/// let d = FamilyDigitise {
+///     fibres_per_layer: vec![5, 6, 5, 6], points: (5, 8), noise_sd: 0.0,
+///     cluster_probability: 0.0, gap_probability: 0.0,
+/// };
+/// let m = AnalyticMuscle { halves: vec![half], digitise: vec![d], wedge_ratio: 1.0 };
+/// // the fibre starts map back to their fibres: the truth is the closed form
+/// let starts: Vec<_> = [0.0, 0.02, 0.05].iter().map(|&s| m.halves[0].point(s, 0.0, 0.01)).collect();
+/// let t = AnalyticMuscle::truth_at_starts(&m.halves[0], &starts).unwrap();
+/// assert!((t.length - 0.02).abs() < 1e-12 && (t.start - a).abs() < 1e-12);
+/// assert_eq!(m.digitised(5), m.digitised(5)); // deterministic per seed
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct AnalyticMuscle {
     /// The halves (one if unipennate, two mirrored ones if bipennate).
@@ -472,6 +613,23 @@ pub struct AnalyticMuscle {
 }
 
 /// A case's truth averaged over seeds: mean length, mean pennation at both ends (radians).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::synthetic::AnalyticMuscle;
+/// # use myolattice::architecture::synthetic::PennateHalf;
+/// // a parallelogram section: fibres at 30° between two flat, parallel aponeuroses 10 mm apart
+/// let a = 30f64.to_radians();
+/// let half = PennateHalf {
+///     extent: 0.05, width: 0.02, alpha: (a, a), thickness: (0.01, 0.0, 0.0),
+///     phi: (1.0, 1.0), deep_curvature: 0.0, side: 1.0,
+/// };
+/// let starts: Vec<_> = [(0.0, 0.0), (0.025, 0.01), (0.05, 0.02)].iter().map(|&(s, z)| half.point(s, 0.0, z)).collect();
+/// let t = AnalyticMuscle::truth_at_starts(&half, &starts).unwrap();
+/// // every fibre of a parallelogram block is alike: the means are the closed form
+/// assert!((t.length - 0.01 / a.sin()).abs() < 1e-12);
+/// assert!((t.start - a).abs() < 1e-12 && (t.end - a).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HalfTruth {
     /// Mean fibre length (m).
@@ -814,6 +972,20 @@ pub fn issue13_muscle() -> AnalyticMuscle {
 
 /// The issue's named fibre: points 13 µm and 74 µm apart followed by a 31 mm gap, on
 /// fibre 4 of layer 3 of [`issue13_muscle`]'s digitization (the rest as [`AnalyticMuscle::digitised`]).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::synthetic::{issue13_digitised, issue13_muscle};
+/// let set = issue13_digitised(1);
+/// let plain = issue13_muscle().digitised(1).remove(0);
+/// // only the named fibre differs: six points (τ = 0, 4 mm, +13 µm, +74 µm, +31 mm, end)
+/// assert_eq!(set.layers[3].fibres[4].points.len(), 6);
+/// for (k, (a, b)) in set.layers.iter().zip(&plain.layers).enumerate() {
+///     for (j, (fa, fb)) in a.fibres.iter().zip(&b.fibres).enumerate() {
+///         assert_eq!(fa == fb, (k, j) != (3, 4));
+///     }
+/// }
+/// ```
 pub fn issue13_digitised(seed: u64) -> FibreSet {
     let m = issue13_muscle();
     let mut set = m.digitised(seed).remove(0);
@@ -846,6 +1018,29 @@ pub fn issue13_digitised(seed: u64) -> FibreSet {
 }
 
 /// Errors of one fitted half against its closed-form truth.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::FitOptions;
+/// # use myolattice::architecture::synthetic::PennateHalf;
+/// // a parallelogram section: fibres at 30° between two flat, parallel aponeuroses 10 mm apart
+/// let a = 30f64.to_radians();
+/// let half = PennateHalf {
+///     extent: 0.05, width: 0.02, alpha: (a, a), thickness: (0.01, 0.0, 0.0),
+///     phi: (1.0, 1.0), deep_curvature: 0.0, side: 1.0,
+/// };
+/// # use myolattice::architecture::synthetic::{AnalyticMuscle, FamilyDigitise};
+/// let d = FamilyDigitise {
+///     fibres_per_layer: vec![5, 6, 5, 6], points: (5, 8), noise_sd: 0.0,
+///     cluster_probability: 0.0, gap_probability: 0.0,
+/// };
+/// let m = AnalyticMuscle { halves: vec![half], digitise: vec![d], wedge_ratio: 1.0 };
+/// // an affine block, noise-free: the cubic fit reproduces it, so every error vanishes
+/// let e = m.fit_and_compare(3, [4, 4, 4], 3, &FitOptions::default()).unwrap()[0];
+/// assert!(e.length.abs() < 1e-6 && e.volume.abs() < 1e-6);
+/// assert!(e.start_deg.abs() < 1e-4 && e.end_deg.abs() < 1e-4);
+/// assert!(!e.smoothed && !e.approximating);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HalfErrors {
     /// Relative error of the mean fibre length.
