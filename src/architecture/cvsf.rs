@@ -1020,6 +1020,21 @@ impl Cvsf {
     }
 
     /// Points and Jacobians at `(u, v, w)` for every `(v, w)` of `vw`.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{synthetic::PennateMuscle, Cvsf, ParametricVolume};
+    /// let cvsf = Cvsf::new(&PennateMuscle::default().digitise(&Default::default())).unwrap();
+    /// let vw = [(0.2, 0.3), (0.9, 0.6)];
+    /// let batch = cvsf.jacobians_at(0.5, &vw);
+    /// // ∂x/∂v by a central difference of the points
+    /// let h = 1e-6;
+    /// for (&(v, w), (x, j)) in vw.iter().zip(&batch) {
+    ///     assert!((x - cvsf.point(0.5, v, w)).norm() < 1e-15);
+    ///     let dv = (cvsf.point(0.5, v + h, w) - cvsf.point(0.5, v - h, w)) / (2.0 * h);
+    ///     assert!((dv - j.column(1)).norm() < 1e-6 * dv.norm());
+    /// }
+    /// ```
     pub fn jacobians_at(&self, u: f64, vw: &[(f64, f64)]) -> Vec<(Vector3<f64>, Matrix3<f64>)> {
         let slice = self.slice(u);
         if !self.pchip() {
@@ -1046,6 +1061,23 @@ impl Cvsf {
     }
 
     /// Samples the CVSF on the tensor grid `us × vs × ws`; index `i + n_u·(j + n_v·k)`.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{Cvsf, FibreSet, LengthUnit, ParametricVolume};
+    /// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+    /// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+    /// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+    /// # }}}
+    /// # let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+    /// let cvsf = Cvsf::new(&set).unwrap();
+    /// let (us, vs, ws) = ([0.0, 0.5, 1.0], [0.25, 0.75], [0.1, 0.9]);
+    /// let g = cvsf.sample_grid(&us, &vs, &ws);
+    /// assert_eq!(g.len(), 12);
+    /// // flat order: u fastest, then v, then w
+    /// let idx = |i: usize, j: usize, k: usize| i + 3 * (j + 2 * k);
+    /// assert!((g[idx(1, 0, 1)] - cvsf.point(0.5, 0.25, 0.9)).norm() < 1e-15);
+    /// ```
     pub fn sample_grid(&self, us: &[f64], vs: &[f64], ws: &[f64]) -> Vec<Vector3<f64>> {
         let (nu, nv) = (us.len(), vs.len());
         let mut out = vec![Vector3::zeros(); nu * nv * ws.len()];

@@ -495,6 +495,18 @@ impl FibreSet {
     ///
     /// The interpolating CVSF ([`super::Cvsf::new`]) needs all of them; the smoothing
     /// one merges close points and needs only [`FibreSet::validate_structure`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{FibreSet, FibreSetError, LengthUnit};
+    /// // one layer only: no direction across layers
+    /// let csv = "layer,fibre,point,x,y,z\n4,0,0,0,0,0\n4,0,1,9,0,0\n4,1,0,0,5,0\n4,1,1,9,5,0\n";
+    /// let err = FibreSet::parse_csv(csv, "flat.csv", LengthUnit::Millimetre)
+    ///     .and_then(|s| s[0].validate().map(|_| s))
+    ///     .unwrap_err();
+    /// assert!(matches!(err, FibreSetError::SingleLayer { layer: 4, row: 2, .. }));
+    /// assert!(err.to_string().starts_with("flat.csv: row 2: region 'default' has only one layer"));
+    /// ```
     pub fn validate(&self) -> Result<(), FibreSetError> {
         self.validate_named("<fibre set>", true)
     }
@@ -599,6 +611,21 @@ impl FibreSet {
     }
 
     /// Axis-aligned bounding box (min, max) of all points.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{FibreSet, LengthUnit};
+    /// use nalgebra::Vector3;
+    /// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+    /// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+    /// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+    /// # }}}
+    /// let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+    /// let (lo, hi) = set.bounding_box();
+    /// assert_eq!(lo, Vector3::zeros());
+    /// assert!((hi - Vector3::new(0.03, 0.01, 0.008)).norm() < 1e-15);
+    /// assert_eq!((set.fibre_count(), set.point_count()), (9, 36));
+    /// ```
     pub fn bounding_box(&self) -> (Vector3<f64>, Vector3<f64>) {
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);
@@ -617,6 +644,22 @@ impl FibreSet {
     /// Writes CSV text (header `region,layer,fibre,point,x,y,z`, metres) for several sets.
     ///
     /// `comment` lines are written first, each prefixed with `# `.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{FibreSet, LengthUnit};
+    /// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+    /// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+    /// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+    /// # }}}
+    /// let sets = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap();
+    /// let text = FibreSet::to_csv_string(&sets, &["from box.csv"]);
+    /// assert!(text.starts_with("# from box.csv\nregion,layer,fibre,point,x,y,z\n"));
+    /// // read back (metres): the same points (these are exact in 8 decimals of a metre)
+    /// let back = FibreSet::parse_csv(&text, "copy.csv", LengthUnit::Metre).unwrap();
+    /// assert_eq!(back[0].layers[2].fibres[1].points, sets[0].layers[2].fibres[1].points);
+    /// assert_eq!(back[0].point_count(), 36);
+    /// ```
     pub fn to_csv_string(sets: &[FibreSet], comment: &[&str]) -> String {
         let mut s = String::new();
         for c in comment {

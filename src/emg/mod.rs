@@ -156,6 +156,19 @@ impl EmgConfig {
     }
 
     /// Check every value (cutoffs below Nyquist and ordered, MVC positive).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::emg::{EmgConfig, EmgError};
+    /// assert!(EmgConfig::new(2000.0).validate().is_ok());
+    /// // a band limit must lie above the high-pass cutoff
+    /// let c = EmgConfig { bandlimit_hz: Some(15.0), ..EmgConfig::new(2000.0) };
+    /// assert!(matches!(c.validate(), Err(EmgError::Config { field: "bandlimit_hz", .. })));
+    /// // cutoffs must lie below Nyquist
+    /// let c = EmgConfig { envelope_hz: 600.0, ..EmgConfig::new(1000.0) };
+    /// let err = c.validate().unwrap_err();
+    /// assert_eq!(err.to_string(), "EMG config field envelope_hz: 600 Hz: must be in (0, 500) Hz");
+    /// ```
     pub fn validate(&self) -> Result<(), EmgError> {
         let nyq = 0.5 * self.sample_rate;
         if !(self.sample_rate.is_finite() && self.sample_rate > 0.0) {
@@ -209,6 +222,17 @@ impl EmgConfig {
     }
 
     /// Envelope delay at low frequencies (s): the envelope filter's DC group delay.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::emg::EmgConfig;
+    /// // an analog 4th-order Butterworth low-pass delays DC by Σₖ sin((2k−1)π/8) / ω_c = 2.613 / ω_c;
+    /// // the bilinear design at 6 Hz and 1 kHz is within 1 % of that
+    /// let d = EmgConfig::new(1000.0).envelope_delay().unwrap();
+    /// let analog: f64 = (1..=4).map(|k| ((2 * k - 1) as f64 * std::f64::consts::PI / 8.0).sin()).sum::<f64>()
+    ///     / (2.0 * std::f64::consts::PI * 6.0);
+    /// assert!((d / analog - 1.0).abs() < 0.01, "{d} vs {analog}");
+    /// ```
     pub fn envelope_delay(&self) -> Result<f64, EmgError> {
         let lp = Sos::butterworth(
             Kind::LowPass,
@@ -267,6 +291,19 @@ impl EmgProcessor {
     }
 
     /// A processor that normalises by `mvc` whatever `config.mvc` says.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::emg::{EmgConfig, EmgProcessor};
+    /// // the recording-maximum config is fine here: the MVC is given explicitly
+    /// let mut p = EmgProcessor::with_mvc(&EmgConfig::new(1000.0), 0.4).unwrap();
+    /// for n in 0..1500 {
+    ///     let e = p.process((0.5 * n as f64).sin());
+    ///     assert_eq!(e, p.excitation());
+    ///     assert!((e - (p.envelope() / 0.4).clamp(0.0, 1.0)).abs() < 1e-15);
+    /// }
+    /// assert!(EmgProcessor::with_mvc(&EmgConfig::new(1000.0), -1.0).is_err());
+    /// ```
     pub fn with_mvc(config: &EmgConfig, mvc: f64) -> Result<Self, EmgError> {
         let cfg = EmgConfig {
             mvc: Mvc::Given(mvc),
@@ -579,6 +616,22 @@ impl EmgRecording {
 
     /// Turn every channel into excitation with `config` (its `sample_rate`
     /// is replaced by the recording's).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::emg::{process_offline, EmgConfig, EmgRecording};
+    /// let rec = EmgRecording {
+    ///     names: vec!["a".into(), "b".into()],
+    ///     channels: vec![(0..800).map(|n| (0.3 * n as f64).sin()).collect(), (0..800).map(|n| 0.2 * (1.1 * n as f64).cos()).collect()],
+    ///     sample_rate: 1500.0,
+    /// };
+    /// // the config's sample rate is replaced by the recording's
+    /// let track = rec.to_excitation(&EmgConfig::new(1.0)).unwrap();
+    /// assert_eq!((track.len(), track.sample_rate, track.names.clone()), (800, 1500.0, rec.names.clone()));
+    /// let b = process_offline(&rec.channels[1], &EmgConfig::new(1500.0)).unwrap();
+    /// assert_eq!(track.values[1], b.excitation);
+    /// assert_eq!(track.mvc[1], b.mvc);
+    /// ```
     pub fn to_excitation(&self, config: &EmgConfig) -> Result<ExcitationTrack, EmgError> {
         let cfg = EmgConfig {
             sample_rate: self.sample_rate,

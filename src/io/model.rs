@@ -83,6 +83,21 @@ impl MuscleModel {
     ///
     /// # Failures
     /// [`ModelError`] naming the file, the field and the index of what is wrong.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::model::{ModelError, MuscleModel};
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let path = dir.path().join("missing.yaml");
+    /// let err = MuscleModel::load(&path).unwrap_err();
+    /// assert!(matches!(&err, ModelError::Io { path: p, .. } if *p == path));
+    /// assert!(err.to_string().contains("missing.yaml"));
+    /// // the bundled soleus survives a write and a read
+    /// let soleus = MuscleModel::bundled_soleus();
+    /// let file = dir.path().join("soleus.yaml");
+    /// soleus.save(&file).unwrap();
+    /// assert_eq!(MuscleModel::load(&file).unwrap(), soleus);
+    /// ```
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
@@ -104,6 +119,22 @@ impl MuscleModel {
     ///
     /// # Failures
     /// [`ModelError::Io`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::model::MuscleModel;
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::Vector3;
+    /// let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.03, 0.04, 0.1));
+    /// let m = MuscleModel::new("block", "posterior", solid);
+    /// let dir = tempfile::tempdir().unwrap();
+    /// // YAML or JSON by extension; both read back to the same model
+    /// for name in ["block.yaml", "block.json"] {
+    ///     let path = dir.path().join(name);
+    ///     m.save(&path).unwrap();
+    ///     assert_eq!(MuscleModel::load(&path).unwrap(), m);
+    /// }
+    /// ```
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), ModelError> {
         let path = path.as_ref();
         let text = if path
@@ -124,6 +155,19 @@ impl MuscleModel {
     ///
     /// # Failures
     /// [`ModelError::Parse`], [`ModelError::Field`] or [`ModelError::Inverted`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::model::{ModelError, MuscleModel};
+    /// let soleus = MuscleModel::bundled_soleus();
+    /// // a round trip through the text form
+    /// let text = soleus.to_yaml_string();
+    /// assert_eq!(MuscleModel::from_yaml_str(&text, "<memory>").unwrap(), soleus);
+    /// // not a model at all: the error names the origin
+    /// let err = MuscleModel::from_yaml_str("just: [a, list", "broken.yaml").unwrap_err();
+    /// assert!(matches!(err, ModelError::Parse { .. }));
+    /// assert!(err.to_string().starts_with("broken.yaml: cannot parse model"));
+    /// ```
     pub fn from_yaml_str(text: &str, origin: &str) -> Result<Self, ModelError> {
         let file: ModelFile = serde_saphyr::from_str(text).map_err(|e| ModelError::Parse {
             origin: origin.into(),
@@ -136,6 +180,13 @@ impl MuscleModel {
     ///
     /// # Failures
     /// As [`MuscleModel::from_yaml_str`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::model::{ModelError, MuscleModel};
+    /// let err = MuscleModel::from_json_str("{\"format\": 3}", "m.json").unwrap_err();
+    /// assert!(matches!(err, ModelError::Parse { ref origin, .. } if origin == "m.json"));
+    /// ```
     pub fn from_json_str(text: &str, origin: &str) -> Result<Self, ModelError> {
         let file: ModelFile = serde_json::from_str(text).map_err(|e| ModelError::Parse {
             origin: origin.into(),

@@ -420,6 +420,15 @@ impl MechanicsConfig {
     ///
     /// # Failures
     /// The first [`ConfigError`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::MechanicsConfig;
+    /// assert!(MechanicsConfig::default().validate().is_ok());
+    /// let c = MechanicsConfig { gravity: [0.0, f64::NAN, -9.81], ..Default::default() };
+    /// let err = c.validate().unwrap_err();
+    /// assert_eq!((err.field.as_str(), err.requirement.as_str()), ("gravity[1]", "must be finite"));
+    /// ```
     pub fn validate(&self) -> Result<(), ConfigError> {
         fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
             if v.is_finite() && v > 0.0 {
@@ -620,6 +629,18 @@ impl MechanicsConfig {
     }
 
     /// Muscle–tendon length change at time `t` from the trajectory (0 when empty).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::MechanicsConfig;
+    /// let mut c = MechanicsConfig::default();
+    /// assert_eq!(c.length_change_at(1.0), 0.0); // no trajectory: the rest length
+    /// c.insertion.trajectory = vec![[0.1, 0.0], [0.3, -0.01]];
+    /// // held before the first row and after the last, linear between
+    /// assert_eq!(c.length_change_at(0.0), 0.0);
+    /// assert!((c.length_change_at(0.25) + 0.0075).abs() < 1e-15);
+    /// assert_eq!(c.length_change_at(9.0), -0.01);
+    /// ```
     pub fn length_change_at(&self, t: f64) -> f64 {
         let tr = &self.insertion.trajectory;
         match tr.len() {

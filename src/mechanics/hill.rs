@@ -539,6 +539,18 @@ impl HillFibre {
     /// Elastic energy stored in the parallel element at `length` (J), zero at
     /// `l̃ = 0.2`: `F_max · L_opt · ∫_{0.2}^{l̃} f_PE`.
     #[inline]
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::{HillFibre, HillParameters};
+    /// let fib = HillFibre::new(HillParameters { max_isometric_force: 50.0, optimal_length: 0.04, ..Default::default() }).unwrap();
+    /// // the energy's derivative is the conservative passive force
+    /// let (l, h) = (0.05, 1e-7);
+    /// let de = (fib.passive_energy(l + h) - fib.passive_energy(l - h)) / (2.0 * h);
+    /// let f = fib.forces(l, 0.0, 0.0).passive_elastic;
+    /// assert!((de - f).abs() < 1e-6 * f, "{de} vs {f}");
+    /// assert!(fib.passive_energy(0.2 * 0.04).abs() < 1e-15); // zero at l̃ = 0.2
+    /// ```
     pub fn passive_energy(&self, length: f64) -> f64 {
         self.params.max_isometric_force
             * self.params.optimal_length

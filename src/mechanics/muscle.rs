@@ -295,6 +295,26 @@ impl Muscle {
     }
 
     /// Back to rest: rest positions, zero velocity, minimum activation, zero excitation, time 0.
+    ///
+    /// # Examples
+    /// ```
+    /// # use myolattice::mechanics::{MechanicsConfig, Muscle};
+    /// # use myolattice::model::MuscleModel;
+    /// # use myolattice::spline::BSplineSolid;
+    /// # use nalgebra::Vector3;
+    /// # let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.02, 0.04, 0.08));
+    /// let mut m = Muscle::new(&MuscleModel::new("block", "posterior", solid), &MechanicsConfig::default()).unwrap();
+    /// let rest = m.state().control_points.clone();
+    /// m.set_excitation(1.0);
+    /// for _ in 0..5 {
+    ///     m.step().unwrap();
+    /// }
+    /// assert_ne!(m.state().control_points, rest);
+    /// m.reset();
+    /// assert_eq!((m.state().step, m.state().time), (0, 0.0));
+    /// assert_eq!(m.state().control_points, rest);
+    /// assert_eq!(m.excitations(), [0.0]);
+    /// ```
     pub fn reset(&mut self) {
         self.x.copy_from_slice(&self.lattice.rest_x);
         self.v.iter_mut().for_each(|v| *v = V3::zeros());
@@ -366,6 +386,23 @@ impl Muscle {
     ///
     /// # Failures
     /// [`MechanicsError::GroupCount`] for a wrong number of values; nothing changes then.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::{MechanicsConfig, Muscle};
+    /// use myolattice::model::MuscleModel;
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::Vector3;
+    /// let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.02, 0.04, 0.08));
+    /// let mut m = Muscle::new(&MuscleModel::new("block", "posterior", solid), &MechanicsConfig::default()).unwrap();
+    /// // one group by default, named after the region
+    /// assert_eq!(m.group_names(), ["posterior"]);
+    /// let err = m.set_group_excitations(&[0.5, 0.5]).unwrap_err();
+    /// assert_eq!(err.to_string(), "expected 1 excitation values (one per group: posterior), got 2");
+    /// assert_eq!(m.excitations(), [0.0]); // unchanged
+    /// m.set_group_excitations(&[1.7]).unwrap();
+    /// assert_eq!(m.excitations(), [1.0]); // clamped to [0, 1]
+    /// ```
     pub fn set_group_excitations(&mut self, values: &[f64]) -> Result<(), MechanicsError> {
         if values.len() != self.excitation.len() {
             return Err(MechanicsError::GroupCount {
@@ -384,6 +421,20 @@ impl Muscle {
     ///
     /// # Failures
     /// [`MechanicsError::UnknownGroup`].
+    ///
+    /// # Examples
+    /// ```
+    /// # use myolattice::mechanics::{MechanicsConfig, Muscle};
+    /// # use myolattice::model::MuscleModel;
+    /// # use myolattice::spline::BSplineSolid;
+    /// # use nalgebra::Vector3;
+    /// # let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.02, 0.04, 0.08));
+    /// let mut m = Muscle::new(&MuscleModel::new("block", "posterior", solid), &MechanicsConfig::default()).unwrap();
+    /// m.set_group_excitation("posterior", 0.25).unwrap();
+    /// assert_eq!(m.excitations(), [0.25]);
+    /// let err = m.set_group_excitation("anterior", 1.0).unwrap_err();
+    /// assert_eq!(err.to_string(), "no excitation group named `anterior`");
+    /// ```
     pub fn set_group_excitation(&mut self, name: &str, e: f64) -> Result<(), MechanicsError> {
         let g = self
             .fibres
@@ -481,6 +532,28 @@ impl Muscle {
     }
 
     /// Joint torques τⱼ = rⱼ(θⱼ)·tension (N·m) at `angles` into `out` (one per joint).
+    ///
+    /// # Examples
+    /// ```
+    /// # use myolattice::mechanics::{MechanicsConfig, Muscle};
+    /// # use myolattice::model::MuscleModel;
+    /// # use myolattice::spline::BSplineSolid;
+    /// # use nalgebra::Vector3;
+    /// # let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.02, 0.04, 0.08));
+    /// use myolattice::mechanics::JointConfig;
+    /// let ankle = JointConfig { name: "ankle".into(), moment_arm: vec![0.05, 0.01], reference_angle: 0.0, valid_range: None };
+    /// let cfg = MechanicsConfig { joints: vec![ankle], ..Default::default() };
+    /// let mut m = Muscle::new(&MuscleModel::new("block", "posterior", solid), &cfg).unwrap();
+    /// m.set_excitation(1.0);
+    /// for _ in 0..50 {
+    ///     m.step().unwrap();
+    /// }
+    /// let mut tau = [0.0];
+    /// m.joint_torques(&[0.2], &mut tau);
+    /// // τ = r(θ)·F with r(0.2) = 0.05 + 0.01·0.2
+    /// assert!((tau[0] - 0.052 * m.tension()).abs() <= 1e-12 * tau[0].abs().max(1.0));
+    /// assert!(m.tension() > 0.0); // the active muscle pulls its insertion
+    /// ```
     pub fn joint_torques(&self, angles: &[f64], out: &mut [f64]) {
         self.joints.torques(angles, self.tension(), out);
     }
@@ -491,6 +564,22 @@ impl Muscle {
     }
 
     /// The current curve of a fibre sampled at `samples` ≥ 2 points.
+    ///
+    /// # Examples
+    /// ```
+    /// # use myolattice::mechanics::{MechanicsConfig, Muscle};
+    /// # use myolattice::model::MuscleModel;
+    /// # use myolattice::spline::BSplineSolid;
+    /// # use nalgebra::Vector3;
+    /// # let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.02, 0.04, 0.08));
+    /// let m = Muscle::new(&MuscleModel::new("block", "posterior", solid), &MechanicsConfig::default()).unwrap();
+    /// let line = m.fibre_polyline(0, 5);
+    /// assert_eq!(line.len(), 5);
+    /// // at rest on the box, a fibre runs along u (x) from the U0 face to the U1 face
+    /// assert!(line[0].x.abs() < 1e-12 && (line[4].x - 0.02).abs() < 1e-12);
+    /// let (v, w) = m.fibre_params(0);
+    /// assert!(line.iter().all(|p| (p.y - 0.04 * v).abs() < 1e-12 && (p.z - 0.08 * w).abs() < 1e-12));
+    /// ```
     pub fn fibre_polyline(&self, fibre: usize, samples: usize) -> Vec<V3> {
         let (v, w) = self.fibre_params(fibre);
         let s = samples.max(2);

@@ -297,6 +297,19 @@ impl Collocation {
     }
 
     /// q = B⁻¹ x for samples x on [`Collocation::grid`] (flat order), in place.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::{Collocation, KnotVector};
+    /// use nalgebra::Vector3;
+    /// let c = Collocation::new(&[KnotVector::uniform(5, 3), KnotVector::uniform(4, 2), KnotVector::uniform(4, 3)]).unwrap();
+    /// let q: Vec<Vector3<f64>> = (0..c.grid().len()).map(|i| Vector3::new(i as f64, (i * i) as f64, 1.0)).collect();
+    /// // x = B q, then q = B⁻¹ x: a round trip
+    /// let mut data = q.clone();
+    /// c.apply_in_place(&mut data);
+    /// c.solve_in_place(&mut data);
+    /// assert!(data.iter().zip(&q).all(|(a, b)| (a - b).norm() < 1e-9 * (1.0 + b.norm())));
+    /// ```
     pub fn solve_in_place(&self, data: &mut [Vector3<f64>]) {
         let size = self.size();
         let mut line = vec![Vector3::zeros(); *size.iter().max().unwrap()];
