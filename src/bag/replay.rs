@@ -104,6 +104,30 @@ impl ActivationTrack {
     /// `std_msgs/msg/Float64MultiArray` (values after `layout.data_offset`).
     /// Message times are log times in `base`. Non-finite values are an error
     /// naming the message.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::bag::{replay::TimeBase, ActivationTrack, BagError, BagReader, BagWriter, Qos};
+    /// use myolattice::interfaces::std_msgs::{Float64MultiArray, MultiArrayLayout};
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let mut bag = BagWriter::create(dir.path().join("b")).unwrap();
+    /// let ok = bag.add_topic_for::<Float64MultiArray>("/ok", &Qos::reliable(10)).unwrap();
+    /// let bad = bag.add_topic_for::<Float64MultiArray>("/bad", &Qos::reliable(10)).unwrap();
+    /// // one padding value in front of the excitations
+    /// let layout = MultiArrayLayout { data_offset: 1, ..Default::default() };
+    /// let msg = |data: Vec<f64>| Float64MultiArray { layout: layout.clone(), data };
+    /// bag.write(ok, 0, &msg(vec![99.0, 0.2, 0.4])).unwrap();
+    /// bag.write(bad, 0, &msg(vec![99.0, 0.3])).unwrap();
+    /// bag.write(bad, 1_000_000, &msg(vec![99.0, f64::NAN])).unwrap();
+    /// bag.finish().unwrap();
+    /// let r = BagReader::open(dir.path().join("b")).unwrap();
+    /// let track = ActivationTrack::from_bag(&r, "/ok", TimeBase::BagStart).unwrap();
+    /// assert_eq!(track.commands[0].values, [0.2, 0.4]);
+    /// // the NaN of the second message on /bad is refused, naming the topic, message and value
+    /// let e = ActivationTrack::from_bag(&r, "/bad", TimeBase::BagStart).unwrap_err();
+    /// assert!(matches!(e, BagError::BadValue { index: 1, .. }));
+    /// assert_eq!(e.to_string(), "topic /bad, message 1: excitation[0] = NaN is not finite");
+    /// ```
     pub fn from_bag(reader: &BagReader, topic: &str, base: TimeBase) -> Result<Self, BagError> {
         let type_name = reader.topic_type(topic)?;
         let t0 = match base {

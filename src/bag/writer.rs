@@ -483,6 +483,23 @@ impl<S: BagSink> BagWriter<S> {
     /// `type_name` (`pkg/msg/Type`), `schema_text` (the full `ros2msg`
     /// definition with dependencies), the offered QoS and, if known, the
     /// RIHS01 type hash (may be empty).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::bag::{BagError, BagReader, BagWriter, Qos};
+    /// use myolattice::interfaces::{std_msgs::Float64MultiArray, RosMessage};
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let mut bag = BagWriter::create(dir.path().join("b")).unwrap();
+    /// let def = Float64MultiArray::DEF;
+    /// let t = bag.add_topic("/emg", def.type_name, &def.schema_text(), &Qos::sensor_data(), "").unwrap();
+    /// bag.write(t, 1, &Float64MultiArray::default()).unwrap();
+    /// // a type name that is not pkg/msg/Type is refused
+    /// let e = bag.add_topic("/y", "Float64MultiArray", "", &Qos::sensor_data(), "");
+    /// assert!(matches!(e, Err(BagError::TypeName(n)) if n == "Float64MultiArray"));
+    /// bag.finish().unwrap();
+    /// let r = BagReader::open(dir.path().join("b")).unwrap();
+    /// assert_eq!(r.topic_type("/emg").unwrap(), def.type_name);
+    /// ```
     pub fn add_topic(
         &mut self,
         name: &str,
@@ -603,6 +620,24 @@ impl<S: BagSink> BagWriter<S> {
     }
 
     /// Write an already serialized payload (CDR with encapsulation header).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::bag::{BagReader, BagWriter, Qos};
+    /// use myolattice::interfaces::{cdr_payload_header, std_msgs::Float64MultiArray};
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let mut bag = BagWriter::create(dir.path().join("b")).unwrap();
+    /// let t = bag.add_topic_for::<Float64MultiArray>("/x", &Qos::reliable(10)).unwrap();
+    /// // a payload serialized elsewhere goes in byte for byte
+    /// let msg = Float64MultiArray { data: vec![0.5, 0.25], ..Default::default() };
+    /// let body = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&msg).unwrap();
+    /// let payload = [&cdr_payload_header()[..], &body[..]].concat();
+    /// bag.write_raw(t, 7, &payload).unwrap();
+    /// bag.finish().unwrap();
+    /// let r = BagReader::open(dir.path().join("b")).unwrap();
+    /// assert_eq!(r.raw("/x").unwrap()[0].data, payload);
+    /// assert_eq!(r.decode::<Float64MultiArray>("/x").unwrap(), [(7, msg)]);
+    /// ```
     pub fn write_raw(
         &mut self,
         topic: TopicId,
@@ -641,6 +676,20 @@ impl<S: BagSink> BagWriter<S> {
     /// Finish the current chunk and write it to the file (done by itself
     /// every [`CHUNK_SIZE`] bytes), so a crash after this point loses nothing
     /// before it (recoverable with `mcap recover`).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::bag::{BagWriter, Qos};
+    /// use myolattice::interfaces::std_msgs::Float64MultiArray;
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let mut bag = BagWriter::create(dir.path().join("b")).unwrap();
+    /// let t = bag.add_topic_for::<Float64MultiArray>("/x", &Qos::reliable(10)).unwrap();
+    /// bag.write(t, 1, &Float64MultiArray::default()).unwrap();
+    /// // written, but still in the chunk being filled (far below CHUNK_SIZE)
+    /// assert_eq!((bag.message_count(), bag.committed_message_count()), (1, 0));
+    /// bag.flush().unwrap();
+    /// assert_eq!(bag.committed_message_count(), 1);
+    /// ```
     pub fn flush(&mut self) -> Result<(), BagError> {
         self.writer()?;
         self.commit(true)

@@ -397,6 +397,15 @@ impl ActivationInput {
     }
 
     /// Applies a `std_msgs/Float64MultiArray` payload (values after `data_offset`).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::ros::input::{ActivationInput, InputConfig};
+    /// let mut input = ActivationInput::new(vec!["a".into(), "b".into()], InputConfig::default());
+    /// // `ros2 topic pub` with one padding value in front
+    /// input.apply_array(0.0, &[7.0, 0.1, 0.2], 1).unwrap();
+    /// assert_eq!(input.target(), [0.1, 0.2]);
+    /// ```
     pub fn apply_array(
         &mut self,
         now: f64,
@@ -421,6 +430,17 @@ impl ActivationInput {
     }
 
     /// Decodes raw CDR bytes (with or without the 4-byte encapsulation header) and applies them.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::ros::input::{ActivationInput, InputConfig, InputRejection};
+    /// let mut input = ActivationInput::new(vec!["all".into()], InputConfig::default());
+    /// let e = input.apply_cdr(0.0, &[0, 1, 0, 0, 0xff]).unwrap_err();
+    /// assert!(matches!(e, InputRejection::Undecodable(_)));
+    /// // counted as received and undecodable; the command stays
+    /// assert_eq!((input.counters().received, input.counters().undecodable), (1, 1));
+    /// assert_eq!(input.target(), [0.0]);
+    /// ```
     pub fn apply_cdr(&mut self, now: f64, bytes: &[u8]) -> Result<(), InputRejection> {
         match decode_activation_cdr(bytes) {
             Ok(cmd) => self.apply_command(now, &cmd),

@@ -289,6 +289,18 @@ impl ShmLayout {
     }
 
     /// Whether `state` has the sizes of this layout.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::shm::demo::demo_state;
+    /// use myolattice::shm::ShmLayout;
+    /// let s = demo_state([4, 3, 2], 5);
+    /// let layout = ShmLayout::for_state(&s, 0);
+    /// assert!(layout.matches_state(&s));
+    /// // one fibre more, or another lattice, is another layout
+    /// assert!(!layout.matches_state(&demo_state([4, 3, 2], 6)));
+    /// assert!(!layout.matches_state(&demo_state([3, 4, 2], 5)));
+    /// ```
     pub fn matches_state(&self, state: &MuscleState) -> bool {
         state.lattice_size.map(|n| n as u32) == self.lattice_size
             && state.degrees.map(|n| n as u32) == self.degrees
