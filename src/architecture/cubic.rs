@@ -132,6 +132,21 @@ impl CubicSpline3 {
     }
 
     /// Value and first derivative at `x` (the end cubics are extended outside the domain).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::CubicSpline3;
+    /// use nalgebra::Vector3;
+    /// // a cubic is reproduced (not-a-knot), derivative included
+    /// let xs = [0.0, 0.5, 1.2, 2.0, 3.0];
+    /// let f = |x: f64| Vector3::new(x.powi(3), 1.0 - x, 2.0 * x * x);
+    /// let df = |x: f64| Vector3::new(3.0 * x * x, -1.0, 4.0 * x);
+    /// let s = CubicSpline3::new(&xs, &xs.map(f)).unwrap();
+    /// let (y, d) = s.eval_d1(1.7);
+    /// assert!((y - f(1.7)).norm() < 1e-12 && (d - df(1.7)).norm() < 1e-11);
+    /// assert_eq!(s.deriv(1.7), d);
+    /// assert_eq!(s.domain(), (0.0, 3.0));
+    /// ```
     pub fn eval_d1(&self, x: f64) -> (Vector3<f64>, Vector3<f64>) {
         let i = self.span(x);
         let h = self.x[i + 1] - self.x[i];

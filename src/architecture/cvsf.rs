@@ -201,6 +201,23 @@ impl FibreCurve {
     /// The arc length is a composite 10-point Gauss–Legendre rule on 16 panels per node
     /// interval (a smoothed fibre may have a point of near-zero speed, where adaptive
     /// refinement to round-off would not terminate in reasonable time).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{CubicSpline3, FibreCurve};
+    /// use nalgebra::Vector3;
+    /// // a quarter circle of radius 0.02 m (interpolated at 9 nodes): length ≈ π·0.02/2
+    /// let t: Vec<f64> = (0..9).map(|i| i as f64 / 8.0).collect();
+    /// let pts: Vec<_> = t.iter().map(|&s| {
+    ///     let a = s * std::f64::consts::FRAC_PI_2;
+    ///     Vector3::new(0.02 * a.cos(), 0.02 * a.sin(), 0.0)
+    /// }).collect();
+    /// let c = FibreCurve::from_spline(CubicSpline3::new(&t, &pts).unwrap()).unwrap();
+    /// assert!((c.length() / (std::f64::consts::PI * 0.01) - 1.0).abs() < 1e-4);
+    /// // a spline that does not move has no length, hence no curve
+    /// let still = CubicSpline3::new(&[0.0, 1.0], &[Vector3::zeros(); 2]).unwrap();
+    /// assert!(FibreCurve::from_spline(still).is_none());
+    /// ```
     pub fn from_spline(spline: CubicSpline3) -> Option<Self> {
         Self::build(spline, false)
     }

@@ -744,6 +744,22 @@ impl ExcitationTrack {
     /// Fill `out` for time `t` with a map from [`ExcitationTrack::group_map`]
     /// (computed once; this call does not allocate).
     #[inline]
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::emg::ExcitationTrack;
+    /// // one channel drives every group
+    /// let track = ExcitationTrack {
+    ///     names: vec!["emg".into()], sample_rate: 100.0, start_time: 0.0,
+    ///     values: vec![vec![0.0, 0.5, 1.0]], mvc: vec![1.0],
+    /// };
+    /// let groups = ["deep".to_string(), "superficial".to_string()];
+    /// let map = track.group_map(&groups).unwrap();
+    /// assert_eq!(map, [0, 0]);
+    /// let mut out = [0.0; 2];
+    /// track.fill(&map, 0.015, &mut out);
+    /// assert_eq!(out, [0.5, 0.5]);
+    /// ```
     pub fn fill(&self, map: &[usize], t: f64, out: &mut [f64]) {
         for (o, &c) in out.iter_mut().zip(map) {
             *o = self.at(c, t);

@@ -106,6 +106,16 @@ const MAX_SUBSTEPS: usize = 100_000;
 impl ActivationDynamics {
     /// Checks the parameters (positive finite time constants and `b`,
     /// `0 ≤ min_activation < 1`).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::{ActivationDynamics, HillError};
+    /// assert!(ActivationDynamics::default().validate().is_ok());
+    /// let d = ActivationDynamics { min_activation: 1.0, ..Default::default() };
+    /// let err = d.validate().unwrap_err();
+    /// assert!(matches!(err, HillError::InvalidParameter { name: "min_activation", .. }));
+    /// assert!(err.to_string().ends_with("must be in [0, 1)"));
+    /// ```
     pub fn validate(&self) -> Result<(), HillError> {
         let check = |name, value: f64, ok: bool, requirement| {
             if value.is_finite() && ok {
@@ -153,6 +163,15 @@ impl ActivationDynamics {
     /// The excitation actually used for `e`: NaN → 0, then clamped to
     /// `[min_activation, 1]`.
     #[inline]
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::ActivationDynamics;
+    /// let d = ActivationDynamics::default();
+    /// assert_eq!(d.sanitize_excitation(f64::NAN), d.min_activation);
+    /// assert_eq!(d.sanitize_excitation(-3.0), d.min_activation);
+    /// assert_eq!((d.sanitize_excitation(0.5), d.sanitize_excitation(7.0)), (0.5, 1.0));
+    /// ```
     pub fn sanitize_excitation(&self, e: f64) -> f64 {
         let e = if e.is_nan() { 0.0 } else { e };
         e.clamp(self.min_activation, 1.0)
@@ -192,6 +211,23 @@ impl ActivationDynamics {
 
     /// Number of RK4 sub-steps [`Self::step`] uses for a step of `dt` (at most 100 000).
     #[inline]
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::ActivationDynamics;
+    /// let d = ActivationDynamics::default();
+    /// // a 1 ms step is one sub-step (max_substep = 1 ms, and h·k_max = 1e-3·(2/0.015 + 2/0.06) < ½)
+    /// assert_eq!(d.substeps(1e-3), 1);
+    /// assert_eq!(d.substeps(0.01), 10); // limited by max_substep
+    /// assert_eq!(d.substeps(f64::NAN), 0);
+    /// // the rate bounds hold over the unit square
+    /// for a in [0.0, 0.3, 1.0] {
+    ///     for e in [0.05, 0.6, 0.95] {
+    ///         let k = d.derivative(a, e) / (e - a);
+    ///         assert!(k >= d.min_rate() && k <= d.max_rate());
+    ///     }
+    /// }
+    /// ```
     pub fn substeps(&self, dt: f64) -> usize {
         if !(dt > 0.0 && dt.is_finite()) {
             return 0;

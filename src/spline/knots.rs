@@ -314,6 +314,17 @@ impl KnotVector {
     }
 
     /// The distinct knot values 0 = t_0 < … < 1.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::KnotVector;
+    /// let kv = KnotVector::uniform(6, 3); // knots 0 0 0 0 1/3 2/3 1 1 1 1
+    /// let b = kv.distinct_breakpoints();
+    /// assert_eq!(b.len(), kv.span_count() + 1);
+    /// assert_eq!((b[0], b[3]), (0.0, 1.0));
+    /// // n − p spans for a clamped uniform vector
+    /// assert_eq!(kv.span_count(), kv.control_count() - kv.degree());
+    /// ```
     pub fn distinct_breakpoints(&self) -> Vec<f64> {
         let mut out: Vec<f64> = Vec::new();
         for &k in &self.knots {
