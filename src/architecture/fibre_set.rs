@@ -153,7 +153,7 @@ pub enum FibreSetError {
         /// The text found.
         value: String,
     },
-    /// A coordinate beyond [`MAX_COORDINATE`] (after unit conversion).
+    /// A coordinate beyond `MAX_COORDINATE` = 10⁶ m (after unit conversion).
     #[error("{file}: row {row}, field '{field}': coordinate {value} m is beyond ±1e6 m")]
     TooLarge {
         /// File name.

@@ -59,9 +59,9 @@ pub const MIN_REL_TOL: f64 = 8.0 * f64::EPSILON;
 /// floor of `1e-300`); the finer value is kept.
 ///
 /// The work is bounded whatever `rel_tol` is (a tolerance below round-off would otherwise
-/// never be met): `rel_tol` is raised to at least [`MIN_REL_TOL`], a piece is accepted
+/// never be met): `rel_tol` is raised to at least `MIN_REL_TOL` (8 ε), a piece is accepted
 /// when its two estimates agree to within the round-off of their sum (`64 ε (|left| + |right|)`),
-/// recursion stops at depth [`MAX_DEPTH`], and at most [`MAX_SUBDIVISIONS`] pieces are
+/// recursion stops at depth `MAX_DEPTH` (40), and at most `MAX_SUBDIVISIONS` (2¹³) pieces are
 /// bisected per call (the remaining pieces keep their current estimate).
 ///
 /// # Examples

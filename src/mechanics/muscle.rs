@@ -12,13 +12,13 @@
 //!   Gauss–Legendre and rescaled so the masses add up to ρ V0 exactly. Gravity and a
 //!   mass-proportional damping α M v act on every point.
 //! * **Force elements**, one module each under [`super::elements`], each implementing
-//!   [`ForceElement`](super::elements::ForceElement) (its exact forces and energy, and its
+//!   [`ForceElement`] (its exact forces and energy, and its
 //!   bound in the constant step matrix):
 //!   - [fibres](super::elements::fibres): the u-lines of the grid, each a Hill-type fibre
 //!     (DeGroote–Fregly curves) acting through the exact virtual work −F ∂L/∂x;
 //!   - [global volume](super::elements::global_volume): F = −k (V − V0) ∇V (Eq. 5) with the
 //!     exact boundary-integral V and ∇V;
-//!   - [matrix](super::elements::matrix) and [cell volume](super::elements::cell_volume):
+//!   - [matrix] and [cell volume](super::elements::cell_volume):
 //!     per lattice-cell corner (V₀/8)·[½K(J − 1)² + ½μ(J^(−2/3)|F|² − 3)], a nearly
 //!     incompressible isochoric neo-Hookean solid with kPa shear (the legacy configuration
 //!     instead joins neighbouring points by stiff viscoelastic links, which shunt fibre force
@@ -33,7 +33,7 @@
 //! # Integrator
 //! Linearly implicit Euler with a *constant* banded Jacobian bound, factorised once, and the
 //! rank-one volume term by Sherman–Morrison ([`super::integrator`]). After each step the
-//! [checks](super::checks) roll a bad step back. The step allocates nothing.
+//! [checks] roll a bad step back. The step allocates nothing.
 
 pub use super::checks::StepError;
 
