@@ -78,6 +78,14 @@ impl Stepper {
     ///
     /// # Failures
     /// [`StepperError`] when the operating system refuses the threads.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::Stepper;
+    /// // never more threads than items
+    /// assert_eq!(Stepper::for_items(8, 3).unwrap().threads(), 3);
+    /// assert_eq!(Stepper::for_items(4, 0).unwrap().threads(), 1);
+    /// ```
     pub fn for_items(threads: usize, items: usize) -> Result<Self, StepperError> {
         let wanted = match threads {
             0 => std::thread::available_parallelism().map_or(1, |c| c.get()),

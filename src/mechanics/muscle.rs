@@ -448,6 +448,25 @@ impl Muscle {
 
     /// Prescribes the muscle–tendon length (m) from now on (prescribed and tendon modes);
     /// overrides the configured trajectory. Ignored in isometric mode.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::{InsertionMode, MechanicsConfig, Muscle};
+    /// use myolattice::model::MuscleModel;
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::Vector3;
+    /// let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.02, 0.04, 0.08));
+    /// let mut cfg = MechanicsConfig::default();
+    /// cfg.insertion.mode = InsertionMode::Prescribed;
+    /// let mut m = Muscle::new(&MuscleModel::new("block", "posterior", solid), &cfg).unwrap();
+    /// let target = m.rest_muscle_tendon_length() - 0.001;
+    /// m.set_muscle_tendon_length(target);
+    /// for _ in 0..5 {
+    ///     m.step().unwrap();
+    /// }
+    /// // the insertion is driven kinematically: the state reports the prescribed length
+    /// assert!((m.state().muscle_tendon_length - target).abs() < 1e-9, "{}", m.state().muscle_tendon_length);
+    /// ```
     pub fn set_muscle_tendon_length(&mut self, length: f64) {
         if length.is_finite() {
             self.attachments.set_length(length);
