@@ -345,6 +345,23 @@ type Grouped = BTreeMap<i64, BTreeMap<i64, BTreeMap<i64, (Vector3<f64>, u64)>>>;
 
 impl FibreSet {
     /// Parses fibre CSV text (`file` only names the source in errors).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{FibreSet, FibreSetError, LengthUnit};
+    /// // rows 2 and 4 give the same (layer, fibre, point)
+    /// let csv = "layer,fibre,point,x,y,z\n0,0,0,0,0,0\n0,0,1,1,0,0\n0,0,0,2,0,0\n";
+    /// let err = FibreSet::parse_csv(csv, "dup.csv", LengthUnit::Metre).unwrap_err();
+    /// assert!(matches!(err, FibreSetError::DuplicateIndex { row: 4, first_row: 2, .. }));
+    /// // a region column splits the file into one set per region, in order of first appearance
+    /// let mut two = String::from("region,layer,fibre,point,x,y,z\n");
+    /// for r in ["b", "a"] { for l in 0..2 { for f in 0..2 { for p in 0..2 {
+    ///     two += &format!("{r},{l},{f},{p},{p},{f},{l}\n");
+    /// }}}}
+    /// let sets = FibreSet::parse_csv(&two, "two.csv", LengthUnit::Metre).unwrap();
+    /// assert_eq!(sets.iter().map(|s| s.region.as_str()).collect::<Vec<_>>(), ["b", "a"]);
+    /// assert!(sets.iter().all(|s| s.point_count() == 8));
+    /// ```
     pub fn parse_csv(text: &str, file: &str, unit: LengthUnit) -> Result<Vec<Self>, FibreSetError> {
         let f = || file.to_string();
         let mut rdr = csv::ReaderBuilder::new()

@@ -374,6 +374,20 @@ impl EmgProcessor {
     }
 
     /// Zero every filter state.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::emg::{EmgConfig, EmgProcessor, Mvc};
+    /// let cfg = EmgConfig { mvc: Mvc::Given(0.5), bandlimit_hz: Some(450.0), ..EmgConfig::new(2000.0) };
+    /// let mut p = EmgProcessor::new(&cfg).unwrap();
+    /// assert_eq!(p.filters().len(), 3); // high-pass, band limit, envelope
+    /// let x: Vec<f64> = (0..500).map(|n| 0.3 + (0.7 * n as f64).sin()).collect();
+    /// let first: Vec<f64> = x.iter().map(|&s| p.process(s)).collect();
+    /// // after a reset the processor repeats itself exactly, as a new one would
+    /// p.reset();
+    /// let again: Vec<f64> = x.iter().map(|&s| p.process(s)).collect();
+    /// assert_eq!(first, again);
+    /// ```
     pub fn reset(&mut self) {
         self.highpass.reset();
         if let Some(b) = &mut self.bandlimit {

@@ -167,6 +167,15 @@ impl Default for DeGrooteFregly2016 {
 
 impl DeGrooteFregly2016 {
     /// Checks the parameters: `e0 > 0`, width scale ≥ 1 (OpenSim's checks), both finite.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::{DeGrooteFregly2016, HillError};
+    /// assert!(DeGrooteFregly2016::default().validate().is_ok());
+    /// // OpenSim requires a width scale of at least 1
+    /// let c = DeGrooteFregly2016 { active_force_width_scale: 0.5, ..Default::default() };
+    /// assert!(matches!(c.validate(), Err(HillError::InvalidParameter { name: "active_force_width_scale", .. })));
+    /// ```
     pub fn validate(&self) -> Result<(), HillError> {
         check(
             "passive_strain_at_one_norm_force",

@@ -282,6 +282,14 @@ impl KnotVector {
     ///
     /// # Failures
     /// [`KnotError::WrongCount`] when `knots.len() != control_count + degree + 1`.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::spline::{KnotError, KnotVector};
+    /// let kv = KnotVector::uniform(6, 3); // 10 knots
+    /// assert!(kv.check_count(6).is_ok());
+    /// assert!(matches!(kv.check_count(7), Err(KnotError::WrongCount { expected: 11, got: 10 })));
+    /// ```
     pub fn check_count(&self, control_count: usize) -> Result<(), KnotError> {
         let expected = control_count + self.degree + 1;
         if self.knots.len() != expected {
