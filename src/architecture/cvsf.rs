@@ -956,6 +956,22 @@ impl Cvsf {
     }
 
     /// The w̃ parameter of each CVSF layer (increasing).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{Cvsf, FibreSet, LengthUnit};
+    /// // layers 4 mm and 12 mm apart: w̃ by cumulative mean distance, normalised to [0, 1]
+    /// let mut csv = String::from("layer,fibre,point,x,y,z\n");
+    /// for (l, z) in [(0, 0), (1, 4), (2, 16)] { for f in 0..2 { for p in 0..2 {
+    ///     csv += &format!("{l},{f},{p},{},{},{z}\n", 10 * p, 5 * f);
+    /// }}}
+    /// let set = FibreSet::parse_csv(&csv, "stack.csv", LengthUnit::Millimetre).unwrap().remove(0);
+    /// let cvsf = Cvsf::new(&set).unwrap();
+    /// let w = cvsf.layer_params();
+    /// assert!((w[0] - 0.0).abs() < 1e-15 && (w[1] - 0.25).abs() < 1e-12 && (w[2] - 1.0).abs() < 1e-15);
+    /// assert_eq!(cvsf.layer_count(), 3);
+    /// assert_eq!(cvsf.fibre_params(1), [0.0, 1.0]);
+    /// ```
     pub fn layer_params(&self) -> &[f64] {
         &self.w
     }

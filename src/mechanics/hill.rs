@@ -498,6 +498,16 @@ impl HillFibre {
 
     /// Normalised velocity `v / (v_max L_opt)`.
     #[inline]
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::{HillFibre, HillParameters};
+    /// let fib = HillFibre::new(HillParameters { optimal_length: 0.04, max_contraction_velocity: 10.0, ..Default::default() }).unwrap();
+    /// assert!((fib.norm_length(0.05) - 1.25).abs() < 1e-15);
+    /// // shortening at v_max · L_opt = 0.4 m/s is ṽ = −1, where the fibre can pull no force
+    /// assert!((fib.norm_velocity(-0.4) + 1.0).abs() < 1e-15);
+    /// assert!(fib.forces(0.04, -0.4, 1.0).active.abs() < 1e-9);
+    /// ```
     pub fn norm_velocity(&self, velocity: f64) -> f64 {
         velocity * self.inv_max_velocity
     }
