@@ -31,7 +31,7 @@ impl ParametricVolume for BSplineSolid {
 /// # use myolattice::spline::BSplineSolid;
 /// # use nalgebra::Vector3;
 /// // a box L × W × H sheared so the fibres (along x) meet the u faces at atan(H / c)
-/// let (l, w, h, c) = (0.06, 0.03, 0.01, 0.02);
+/// let (l, w, h, c): (f64, f64, f64, f64) = (0.06, 0.03, 0.01, 0.02);
 /// let mut b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(l, w, h));
 /// for p in b.points_mut() {
 ///     p.x += c / h * p.z;
@@ -143,7 +143,7 @@ pub fn fibre_length_tol<V: ParametricVolume + ?Sized>(
 /// # use myolattice::spline::BSplineSolid;
 /// # use nalgebra::Vector3;
 /// // a box L × W × H sheared so the fibres (along x) meet the u faces at atan(H / c)
-/// let (l, w, h, c) = (0.06, 0.03, 0.01, 0.02);
+/// let (l, w, h, c): (f64, f64, f64, f64) = (0.06, 0.03, 0.01, 0.02);
 /// let mut b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(l, w, h));
 /// for p in b.points_mut() {
 ///     p.x += c / h * p.z;
@@ -230,7 +230,7 @@ pub fn sobol_seeds(n: usize) -> Vec<[f64; 2]> {
 /// # use myolattice::spline::BSplineSolid;
 /// # use nalgebra::Vector3;
 /// // a box L × W × H sheared so the fibres (along x) meet the u faces at atan(H / c)
-/// let (l, w, h, c) = (0.06, 0.03, 0.01, 0.02);
+/// let (l, w, h, c): (f64, f64, f64, f64) = (0.06, 0.03, 0.01, 0.02);
 /// let mut b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(l, w, h));
 /// for p in b.points_mut() {
 ///     p.x += c / h * p.z;
@@ -303,7 +303,7 @@ pub enum MeasureError {
 /// # use myolattice::spline::BSplineSolid;
 /// # use nalgebra::Vector3;
 /// // a box L × W × H sheared so the fibres (along x) meet the u faces at atan(H / c)
-/// let (l, w, h, c) = (0.06, 0.03, 0.01, 0.02);
+/// let (l, w, h, c): (f64, f64, f64, f64) = (0.06, 0.03, 0.01, 0.02);
 /// let mut b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(l, w, h));
 /// for p in b.points_mut() {
 ///     p.x += c / h * p.z;
@@ -414,7 +414,7 @@ impl Stats {
 /// # use myolattice::spline::BSplineSolid;
 /// # use nalgebra::Vector3;
 /// // a box L × W × H sheared so the fibres (along x) meet the u faces at atan(H / c)
-/// let (l, w, h, c) = (0.06, 0.03, 0.01, 0.02);
+/// let (l, w, h, c): (f64, f64, f64, f64) = (0.06, 0.03, 0.01, 0.02);
 /// let mut b = BSplineSolid::from_box([4, 3, 3], [3, 2, 2], Vector3::zeros(), Vector3::new(l, w, h));
 /// for p in b.points_mut() {
 ///     p.x += c / h * p.z;
