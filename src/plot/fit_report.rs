@@ -13,6 +13,23 @@ const FONT_BYTES: &[u8] = include_bytes!("DejaVuSans.ttf");
 
 /// One fibre of the overlay: its digitized points, the fitted fibre through its
 /// parameters, and its RMS residual (m).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::plot::fit_report::{residual_overlay, OverlayFibre};
+/// use nalgebra::Vector3;
+/// // Points 0.2 mm and 0.4 mm off a straight fitted fibre: RMS = sqrt((0.2² + 0.4²) / 2) mm.
+/// let fitted: Vec<_> = (0..=10).map(|i| Vector3::new(i as f64 * 0.004, 0.0, 0.0)).collect();
+/// let points = vec![Vector3::new(0.01, 0.0, 2e-4), Vector3::new(0.03, 0.0, -4e-4)];
+/// let residual = (points.iter().map(|p| p.z * p.z).sum::<f64>() / points.len() as f64).sqrt();
+/// assert!((residual - (0.1e-6f64).sqrt()).abs() < 1e-15);
+/// let fibre = OverlayFibre { points, fitted, residual };
+/// let dir = tempfile::tempdir().unwrap();
+/// let p = dir.path().join("overlay.png");
+/// residual_overlay(&p, "fit", &[fibre.clone(), OverlayFibre { residual: 0.0, ..fibre }]).unwrap();
+/// assert_eq!(&std::fs::read(&p).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
+/// ```
 #[derive(Debug, Clone)]
 pub struct OverlayFibre {
     /// Digitized points (m).

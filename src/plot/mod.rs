@@ -55,6 +55,23 @@ fn init_font() {
 }
 
 /// Error while drawing or writing a plot.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::plot::{histogram, line_chart, PlotError, Series};
+/// let dir = tempfile::tempdir().unwrap();
+/// let p = dir.path().join("empty.png");
+/// let nan = [(f64::NAN, 1.0)];
+/// let e = line_chart(&p, "t", "x", "y", &[Series { name: "a", points: &nan }]).unwrap_err();
+/// assert!(matches!(e, PlotError::NoData { .. }));
+/// assert!(e.to_string().starts_with(&format!("{}: nothing to plot", p.display())));
+/// assert!(!p.exists()); // nothing written
+/// // A folder that does not exist: the backend error names the file.
+/// let q = dir.path().join("missing/h.png");
+/// let e = histogram(&q, "t", "x", &[1.0, 2.0], 4).unwrap_err();
+/// assert!(matches!(e, PlotError::Draw { ref path, .. } if path == &q.display().to_string()));
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
     /// Nothing finite to plot.
@@ -76,6 +93,30 @@ pub enum PlotError {
 }
 
 /// A named series of `(x, y)` points.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::plot::{line_chart, Series, PALETTE};
+/// # fn decode(p: &std::path::Path) -> (u32, u32, Vec<u8>) {
+/// #     let mut r = png::Decoder::new(std::fs::File::open(p).unwrap()).read_info().unwrap();
+/// #     let mut buf = vec![0; r.output_buffer_size()];
+/// #     let info = r.next_frame(&mut buf).unwrap();
+/// #     assert_eq!(info.color_type, png::ColorType::Rgb);
+/// #     (info.width, info.height, buf)
+/// # }
+/// // A non-finite point is skipped, the rest is drawn.
+/// let a: Vec<(f64, f64)> = (0..20)
+///     .map(|i| (i as f64, if i == 7 { f64::NAN } else { (i * i) as f64 }))
+///     .collect();
+/// let dir = tempfile::tempdir().unwrap();
+/// let p = dir.path().join("s.png");
+/// line_chart(&p, "squares", "n", "n²", &[Series { name: "n²", points: &a }]).unwrap();
+/// // The first series is drawn in the first palette colour.
+/// let (_, _, rgb) = decode(&p);
+/// let c = PALETTE[0];
+/// assert!(rgb.chunks(3).any(|px| px == [c.0, c.1, c.2]));
+/// ```
 #[derive(Debug, Clone, Copy)]
 pub struct Series<'a> {
     /// Legend entry.
@@ -204,6 +245,31 @@ fn xy_chart(
 /// Line chart of several series (one colour each, legend upper right).
 ///
 /// Reused for any curve plot (architecture, simulation outputs, Hill curves).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::plot::{line_chart, Series, HEIGHT, PALETTE, WIDTH};
+/// # fn decode(p: &std::path::Path) -> (u32, u32, Vec<u8>) {
+/// #     let mut r = png::Decoder::new(std::fs::File::open(p).unwrap()).read_info().unwrap();
+/// #     let mut buf = vec![0; r.output_buffer_size()];
+/// #     let info = r.next_frame(&mut buf).unwrap();
+/// #     assert_eq!(info.color_type, png::ColorType::Rgb);
+/// #     (info.width, info.height, buf)
+/// # }
+/// let up: Vec<(f64, f64)> = (0..10).map(|i| (i as f64, i as f64)).collect();
+/// let down: Vec<(f64, f64)> = up.iter().map(|&(x, y)| (x, 9.0 - y)).collect();
+/// let dir = tempfile::tempdir().unwrap();
+/// let p = dir.path().join("lines.png");
+/// let s = [Series { name: "up", points: &up }, Series { name: "down", points: &down }];
+/// line_chart(&p, "two lines", "x", "y", &s).unwrap();
+/// let (w, h, rgb) = decode(&p);
+/// assert_eq!((w, h), (WIDTH, HEIGHT));
+/// assert_eq!(&rgb[..3], &[255, 255, 255]); // white background in the corner
+/// for c in &PALETTE[..2] {
+///     assert!(rgb.chunks(3).any(|px| px == [c.0, c.1, c.2]), "{c:?} drawn");
+/// }
+/// ```
 pub fn line_chart(
     path: impl AsRef<Path>,
     title: &str,
@@ -215,6 +281,27 @@ pub fn line_chart(
 }
 
 /// Scatter plot of several series (filled circles).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::plot::{scatter, Series, HEIGHT, WIDTH};
+/// # fn decode(p: &std::path::Path) -> (u32, u32, Vec<u8>) {
+/// #     let mut r = png::Decoder::new(std::fs::File::open(p).unwrap()).read_info().unwrap();
+/// #     let mut buf = vec![0; r.output_buffer_size()];
+/// #     let info = r.next_frame(&mut buf).unwrap();
+/// #     assert_eq!(info.color_type, png::ColorType::Rgb);
+/// #     (info.width, info.height, buf)
+/// # }
+/// let pts: Vec<(f64, f64)> = (0..30).map(|i| ((i as f64).cos(), (i as f64).sin())).collect();
+/// let dir = tempfile::tempdir().unwrap();
+/// let p = dir.path().join("scatter.png");
+/// // An unnamed series: no legend.
+/// scatter(&p, "circle", "x", "y", &[Series { name: "", points: &pts }]).unwrap();
+/// let (w, h, rgb) = decode(&p);
+/// assert_eq!((w, h), (WIDTH, HEIGHT));
+/// assert!(rgb.chunks(3).filter(|px| px != &[255, 255, 255]).count() > 30);
+/// ```
 pub fn scatter(
     path: impl AsRef<Path>,
     title: &str,
@@ -226,6 +313,27 @@ pub fn scatter(
 }
 
 /// Histogram of `values` in `bins` equal bins over their range (counts on y).
+///
+/// Non-finite values are skipped.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::plot::{histogram, HEIGHT, WIDTH};
+/// # fn decode(p: &std::path::Path) -> (u32, u32, Vec<u8>) {
+/// #     let mut r = png::Decoder::new(std::fs::File::open(p).unwrap()).read_info().unwrap();
+/// #     let mut buf = vec![0; r.output_buffer_size()];
+/// #     let info = r.next_frame(&mut buf).unwrap();
+/// #     assert_eq!(info.color_type, png::ColorType::Rgb);
+/// #     (info.width, info.height, buf)
+/// # }
+/// let v: Vec<f64> = (0..200).map(|i| (i % 10) as f64).chain([f64::NAN]).collect();
+/// let dir = tempfile::tempdir().unwrap();
+/// let p = dir.path().join("h.png");
+/// histogram(&p, "uniform", "value", &v, 10).unwrap();
+/// assert_eq!(decode(&p).0, WIDTH);
+/// assert_eq!(decode(&p).1, HEIGHT);
+/// ```
 pub fn histogram(
     path: impl AsRef<Path>,
     title: &str,
@@ -238,6 +346,29 @@ pub fn histogram(
 
 /// Overlaid histograms of several named samples with common bins over their
 /// joint range (translucent bars, legend upper right when names are given).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::plot::{histogram_multi, PlotError};
+/// # fn decode(p: &std::path::Path) -> (u32, u32, Vec<u8>) {
+/// #     let mut r = png::Decoder::new(std::fs::File::open(p).unwrap()).read_info().unwrap();
+/// #     let mut buf = vec![0; r.output_buffer_size()];
+/// #     let info = r.next_frame(&mut buf).unwrap();
+/// #     assert_eq!(info.color_type, png::ColorType::Rgb);
+/// #     (info.width, info.height, buf)
+/// # }
+/// let a: Vec<f64> = (0..100).map(|i| i as f64 * 0.01).collect();
+/// let b: Vec<f64> = a.iter().map(|x| x + 0.5).collect();
+/// let dir = tempfile::tempdir().unwrap();
+/// let p = dir.path().join("hm.png");
+/// histogram_multi(&p, "shifted", "x", &[("a", &a), ("b", &b)], 15).unwrap();
+/// let (_, _, rgb) = decode(&p);
+/// assert!(rgb.chunks(3).any(|px| px != [255, 255, 255]));
+/// // No finite value in any sample: an error, not an empty plot.
+/// let e = histogram_multi(&p, "t", "x", &[("a", &[f64::INFINITY])], 5);
+/// assert!(matches!(e, Err(PlotError::NoData { .. })));
+/// ```
 pub fn histogram_multi(
     path: impl AsRef<Path>,
     title: &str,
@@ -329,6 +460,21 @@ pub fn histogram_multi(
 }
 
 /// Viridis colour map at `t ∈ [0, 1]` (9 tabulated stops, linear in between).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::plot::viridis;
+/// // The ends of matplotlib's viridis: dark purple #440154 to yellow #fde725.
+/// assert_eq!(viridis(0.0), plotters::style::RGBColor(0x44, 0x01, 0x54));
+/// assert_eq!(viridis(1.0), plotters::style::RGBColor(0xfd, 0xe7, 0x25));
+/// // Clamped outside [0, 1]; NaN maps to the low end.
+/// assert_eq!(viridis(2.0), viridis(1.0));
+/// assert_eq!(viridis(f64::NAN), viridis(0.0));
+/// // Green rises monotonically along the map.
+/// let g: Vec<u8> = (0..=20).map(|i| viridis(i as f64 / 20.0).1).collect();
+/// assert!(g.windows(2).all(|w| w[0] <= w[1]));
+/// ```
 pub fn viridis(t: f64) -> RGBColor {
     const STOPS: [(u8, u8, u8); 9] = [
         (68, 1, 84),
@@ -355,6 +501,18 @@ pub fn viridis(t: f64) -> RGBColor {
 }
 
 /// Orthographic view direction for [`render_polylines`].
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::plot::View;
+/// let v = View { azimuth_deg: 30.0, elevation_deg: 45.0 };
+/// let (right, up, toward) = v.basis();
+/// // An orthonormal right-handed frame; `toward` points at the viewer.
+/// assert!((right.cross(&up) - toward).norm() < 1e-12);
+/// assert!(right.dot(&up).abs() < 1e-12 && (toward.norm() - 1.0).abs() < 1e-12);
+/// assert!((toward.z - 45f64.to_radians().sin()).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct View {
     /// Azimuth of the viewer about the z axis, degrees from +x towards +y.
@@ -390,6 +548,49 @@ impl View {
 /// millimetres, named in `unit`), with equal scale on both screen axes; segments
 /// are painted back to front. The image is 800 pixels high, its width follows
 /// the aspect ratio of the projected data.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::plot::{render_polylines, viridis, View};
+/// use nalgebra::Vector3;
+/// # fn decode(p: &std::path::Path) -> (u32, u32, Vec<u8>) {
+/// #     let mut r = png::Decoder::new(std::fs::File::open(p).unwrap()).read_info().unwrap();
+/// #     let mut buf = vec![0; r.output_buffer_size()];
+/// #     let info = r.next_frame(&mut buf).unwrap();
+/// #     assert_eq!(info.color_type, png::ColorType::Rgb);
+/// #     (info.width, info.height, buf)
+/// # }
+/// // Two vertical lines seen from +x (azimuth 0, elevation 0): screen x = y, screen y = z.
+/// let lines = vec![
+///     vec![Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.0, 0.0, 0.05)],
+///     vec![Vector3::new(0.0, 0.01, 0.0), Vector3::new(0.0, 0.01, 0.05)],
+/// ];
+/// let view = View { azimuth_deg: 0.0, elevation_deg: 0.0 };
+/// let dir = tempfile::tempdir().unwrap();
+/// let p = dir.path().join("r.png");
+/// render_polylines(&p, "two fibres", &lines, &[0.0, 1.0], "a", view, 1e3, "mm").unwrap();
+/// let (w, h, rgb) = decode(&p);
+/// assert_eq!(h, 800);
+/// // Left of the 150-pixel colourbar: the low value (dark purple end of the map) is drawn
+/// // at y = 0, left of the high value (yellow end) at y = 10 mm.
+/// let mean_column = |c: plotters::style::RGBColor| {
+///     let near = |px: &[u8]| {
+///         (0..3).map(|k| (px[k] as f64 - [c.0, c.1, c.2][k] as f64).powi(2)).sum::<f64>() < 40.0f64.powi(2)
+///     };
+///     let cols: Vec<f64> = rgb
+///         .chunks(3)
+///         .enumerate()
+///         .filter(|(i, px)| (*i as u32 % w) < w - 150 && near(px))
+///         .map(|(i, _)| (i as u32 % w) as f64)
+///         .collect();
+///     assert!(cols.len() > 50, "{c:?} drawn");
+///     cols.iter().sum::<f64>() / cols.len() as f64
+/// };
+/// assert!(mean_column(viridis(0.0)) < mean_column(viridis(1.0)));
+/// // One value per polyline.
+/// assert!(render_polylines(&p, "t", &lines, &[0.5], "a", view, 1e3, "mm").is_err());
+/// ```
 #[allow(clippy::too_many_arguments)]
 pub fn render_polylines(
     path: impl AsRef<Path>,
