@@ -38,6 +38,21 @@ pub use suite::*;
 use thiserror::Error;
 
 /// Errors of the validation suite.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::plot::{line_chart, Series};
+/// use myolattice::validate::ValidateError;
+/// let dir = tempfile::tempdir().unwrap();
+/// let p = dir.path().join("empty.png");
+/// let plot_error = line_chart(&p, "t", "x", "y", &[Series { name: "", points: &[] }]).unwrap_err();
+/// let text = plot_error.to_string();
+/// // Wrapped errors keep their message (transparent), so it still names the file.
+/// let e = ValidateError::from(plot_error);
+/// assert!(matches!(e, ValidateError::Plot(_)));
+/// assert_eq!(e.to_string(), text);
+/// ```
 #[derive(Debug, Error)]
 pub enum ValidateError {
     /// A protocol could not run.

@@ -6,6 +6,20 @@ use std::path::Path;
 use thiserror::Error;
 
 /// Error writing the table.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::validate::{ReportError, Table};
+/// let dir = tempfile::tempdir().unwrap();
+/// // The parent folder is a file: the error names the path it could not write.
+/// let blocker = dir.path().join("file");
+/// std::fs::write(&blocker, "x").unwrap();
+/// let path = blocker.join("table.csv");
+/// let e = Table::default().write_csv(&path).unwrap_err();
+/// assert!(matches!(e, ReportError::Io { .. } | ReportError::Csv { .. }));
+/// assert!(e.to_string().starts_with(&path.display().to_string()));
+/// ```
 #[derive(Debug, Error)]
 pub enum ReportError {
     /// A file could not be written.
@@ -29,6 +43,20 @@ pub enum ReportError {
 }
 
 /// The acceptance bound of a check.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::validate::Bound;
+/// let b = Bound::Within(38.0, 45.0);
+/// assert_eq!(b.holds(Some(38.0)), Some(true)); // inclusive ends
+/// assert_eq!(b.holds(Some(45.5)), Some(false));
+/// assert_eq!(b.holds(Some(f64::NAN)), Some(false)); // NaN never passes
+/// assert_eq!(b.holds(None), Some(false)); // not measured fails
+/// assert_eq!(Bound::None.holds(Some(1.0)), None); // information only
+/// assert_eq!(Bound::AtMost(0.05).text(), "<= 0.05");
+/// assert_eq!(b.text(), "[38, 45]");
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub enum Bound {
     /// No bound: the row is information.
@@ -69,6 +97,17 @@ impl Bound {
 }
 
 /// The outcome of a check.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::validate::{Bound, Check, Status};
+/// let c = |bound| Check::new("x", "q", "", Some(1.0), "", bound);
+/// assert_eq!(c(Bound::AtLeast(0.5)).status(), Status::Pass);
+/// assert_eq!(c(Bound::AtLeast(2.0)).status(), Status::Fail);
+/// assert_eq!(c(Bound::None).status(), Status::Info);
+/// assert_eq!(Status::Fail.as_str(), "FAIL");
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
     /// Within its bound.
@@ -91,6 +130,18 @@ impl Status {
 }
 
 /// One row of the validation table.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::validate::{Bound, Check, Status};
+/// let row = Check::new("block.fl_peak", "peak force error", "F_max", Some(0.01), "OpenSim", Bound::AtMost(0.05));
+/// assert_eq!(row.status(), Status::Pass);
+/// // Part of the measurement failed: the row fails whatever its value, and keeps both notes.
+/// let row = row.with_note("hold settled").incomplete("one length missing");
+/// assert_eq!(row.status(), Status::Fail);
+/// assert_eq!(row.note, "hold settled; one length missing");
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Check {
     /// Stable identifier, e.g. `block.fl_total_error`.
@@ -163,6 +214,20 @@ impl Check {
 }
 
 /// `v` with `digits` significant digits (plain notation between 1e-3 and 1e6).
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::validate::significant;
+/// assert_eq!(significant(std::f64::consts::PI, 4), "3.142");
+/// assert_eq!(significant(1234.5678, 3), "1235"); // no fewer digits than the integer part
+/// assert_eq!(significant(0.0012345, 2), "0.0012");
+/// assert_eq!(significant(6.02e23, 3), "6.02e23"); // scientific outside [1e-3, 1e6)
+/// // The text parses back to v within half a unit of the last digit.
+/// let v = 0.123456;
+/// let back: f64 = significant(v, 3).parse().unwrap();
+/// assert!((back - v).abs() <= 0.5e-3);
+/// ```
 pub fn significant(v: f64, digits: usize) -> String {
     if !v.is_finite() {
         return v.to_string();
