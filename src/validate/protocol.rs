@@ -39,6 +39,21 @@ pub enum ProtocolError {
 }
 
 /// How the rest pennation angle handed to a lumped model is measured.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::mechanics::{MechanicsConfig, Muscle};
+/// use myolattice::validate::{parallel_block, MuscleSummary, PennationMeasure};
+/// let m = Muscle::new(&parallel_block(0.04, 0.02, 0.02), &MechanicsConfig::default()).unwrap();
+/// // Fibres of a parallel block run along its axis: zero pennation measured from the axis.
+/// let axis = MuscleSummary::of(&m, PennationMeasure::Axis);
+/// assert!(axis.pennation.abs() < 1e-9);
+/// // The measure changes only the angle, not the other parameters.
+/// let apo = MuscleSummary::of(&m, PennationMeasure::Aponeurosis);
+/// assert_eq!(apo.max_isometric_force, axis.max_isometric_force);
+/// assert_eq!(apo.optimal_length, axis.optimal_length);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PennationMeasure {
     /// Mean of the fibres' reported pennation (angle to the origin aponeurosis), as for a
@@ -159,6 +174,23 @@ impl MuscleSummary {
 }
 
 /// What is measured at the tendon and in the fibres after one step.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::mechanics::{MechanicsConfig, Muscle};
+/// use myolattice::validate::{parallel_block, Sample};
+/// let m = Muscle::new(&parallel_block(0.04, 0.02, 0.02), &MechanicsConfig::default()).unwrap();
+/// let s = Sample::of(&m, 0.0);
+/// // At rest: fibres as long as the block; activation the mean over the fibres and the
+/// // force along the line of action Σ F cos α, recomputed from the state.
+/// assert!((s.fibre_length - 0.04).abs() < 1e-9);
+/// let f = &m.state().fibres;
+/// let mean = f.iter().map(|x| x.activation).sum::<f64>() / f.len() as f64;
+/// assert!((s.activation - mean).abs() < 1e-15 && (0.0..=1.0).contains(&s.activation));
+/// let along: f64 = f.iter().map(|x| (x.active_force + x.passive_force) * x.pennation.cos()).sum();
+/// assert!((s.fibre_force_along - along).abs() <= 1e-12 * (1.0 + along.abs()));
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Sample {
     /// Simulation time (s).
@@ -209,6 +241,19 @@ impl Sample {
 }
 
 /// Settings shared by the quasi-static protocols.
+///
+/// # Examples
+///
+/// ```
+/// use myolattice::validate::Settle;
+/// let s = Settle::default();
+/// // A consistent hold: the settling window fits in the shortest hold, which is shorter
+/// // than the longest one.
+/// assert!(s.window <= s.min_time && s.min_time < s.max_time);
+/// assert!(s.tolerance > 0.0 && s.ramp_speed > 0.0);
+/// let quick = Settle { max_time: 0.2, ..s };
+/// assert_eq!(quick.window, s.window);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settle {
     /// Shortest hold (s).
