@@ -18,6 +18,20 @@ pub const MAX_COORDINATE: f64 = 1e6;
 pub const DEFAULT_REGION: &str = "default";
 
 /// Length unit of the coordinates in a fibre file.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{FibreSet, LengthUnit};
+/// assert_eq!("mm".parse::<LengthUnit>().unwrap(), LengthUnit::Millimetre);
+/// assert_eq!(LengthUnit::default(), LengthUnit::Metre);
+/// // the same file read in millimetres is the metre reading scaled by the unit's factor
+/// let csv = "layer,fibre,point,x,y,z\n0,0,0,0,0,0\n0,0,1,12,0,0\n0,1,0,0,5,0\n0,1,1,12,5,0\n\
+///            1,0,0,0,0,3\n1,0,1,12,0,3\n1,1,0,0,5,3\n1,1,1,12,5,3\n";
+/// let m = &FibreSet::parse_csv(csv, "f.csv", LengthUnit::Metre).unwrap()[0];
+/// let mm = &FibreSet::parse_csv(csv, "f.csv", LengthUnit::Millimetre).unwrap()[0];
+/// let f = LengthUnit::Millimetre.to_metres();
+/// assert_eq!(mm.layers[1].fibres[1].points[1], m.layers[1].fibres[1].points[1] * f);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LengthUnit {
     /// SI metres (the default).
@@ -64,6 +78,19 @@ impl std::str::FromStr for LengthUnit {
 
 /// Error while reading or validating a fibre set. Every variant names the file
 /// and the row (line number in the file; the header is row 1).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{FibreSet, FibreSetError, LengthUnit};
+/// // row 3 (the header is row 1) has a non-numeric y
+/// let csv = "layer,fibre,point,x,y,z\n0,0,0,0,0,0\n0,0,1,1,two,0\n";
+/// let err = FibreSet::parse_csv(csv, "arm.csv", LengthUnit::Metre).unwrap_err();
+/// assert!(matches!(err, FibreSetError::BadValue { row: 3, field: "y", .. }));
+/// assert_eq!(err.to_string(), "arm.csv: row 3, field 'y': cannot parse 'two' as a number");
+/// // a missing column is reported against the header row
+/// let err = FibreSet::parse_csv("layer,fibre,point,x,y\n", "arm.csv", LengthUnit::Metre).unwrap_err();
+/// assert!(matches!(err, FibreSetError::MissingColumn { column: "z", .. }));
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum FibreSetError {
     /// The file could not be opened or read.
@@ -126,7 +153,7 @@ pub enum FibreSetError {
         /// The text found.
         value: String,
     },
-    /// A coordinate beyond [`MAX_COORDINATE`] (after unit conversion).
+    /// A coordinate beyond `MAX_COORDINATE` = 10⁶ m (after unit conversion).
     #[error("{file}: row {row}, field '{field}': coordinate {value} m is beyond ±1e6 m")]
     TooLarge {
         /// File name.
@@ -229,6 +256,17 @@ pub enum FibreSetError {
 }
 
 /// One digitized fibre: its points in order of their point index.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::Fibre;
+/// use nalgebra::Vector3;
+/// // a 3-4-5 right triangle's legs: polyline length 3 + 4, chord 5
+/// let f = Fibre::from_points(7, vec![Vector3::zeros(), Vector3::new(3.0, 0.0, 0.0), Vector3::new(3.0, 4.0, 0.0)]);
+/// assert_eq!(f.point_ids, [0, 1, 2]);
+/// assert_eq!(f.polyline_length(), 7.0);
+/// assert_eq!((f.points[2] - f.points[0]).norm(), 5.0);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fibre {
     /// Fibre index as in the file.
@@ -260,6 +298,20 @@ impl Fibre {
 }
 
 /// One layer: its fibres in order of their fibre index.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::{FibreSet, LengthUnit};
+/// // layers and fibres are ordered by index whatever the row order in the file
+/// let csv = "layer,fibre,point,x,y,z\n5,1,0,0,1,1\n5,1,1,2,1,1\n5,0,0,0,0,1\n5,0,1,2,0,1\n\
+///            2,0,0,0,0,0\n2,0,1,2,0,0\n2,1,0,0,1,0\n2,1,1,2,1,0\n";
+/// let set = &FibreSet::parse_csv(csv, "f.csv", LengthUnit::Metre).unwrap()[0];
+/// let ids: Vec<i64> = set.layers.iter().map(|l| l.id).collect();
+/// assert_eq!(ids, [2, 5]);
+/// let top = &set.layers[1];
+/// assert_eq!(top.fibres.iter().map(|f| f.id).collect::<Vec<_>>(), [0, 1]);
+/// assert_eq!(top.fibres[0].rows, [4, 5]); // source rows are kept
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layer {
     /// Layer index as in the file.
@@ -293,6 +345,23 @@ type Grouped = BTreeMap<i64, BTreeMap<i64, BTreeMap<i64, (Vector3<f64>, u64)>>>;
 
 impl FibreSet {
     /// Parses fibre CSV text (`file` only names the source in errors).
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{FibreSet, FibreSetError, LengthUnit};
+    /// // rows 2 and 4 give the same (layer, fibre, point)
+    /// let csv = "layer,fibre,point,x,y,z\n0,0,0,0,0,0\n0,0,1,1,0,0\n0,0,0,2,0,0\n";
+    /// let err = FibreSet::parse_csv(csv, "dup.csv", LengthUnit::Metre).unwrap_err();
+    /// assert!(matches!(err, FibreSetError::DuplicateIndex { row: 4, first_row: 2, .. }));
+    /// // a region column splits the file into one set per region, in order of first appearance
+    /// let mut two = String::from("region,layer,fibre,point,x,y,z\n");
+    /// for r in ["b", "a"] { for l in 0..2 { for f in 0..2 { for p in 0..2 {
+    ///     two += &format!("{r},{l},{f},{p},{p},{f},{l}\n");
+    /// }}}}
+    /// let sets = FibreSet::parse_csv(&two, "two.csv", LengthUnit::Metre).unwrap();
+    /// assert_eq!(sets.iter().map(|s| s.region.as_str()).collect::<Vec<_>>(), ["b", "a"]);
+    /// assert!(sets.iter().all(|s| s.point_count() == 8));
+    /// ```
     pub fn parse_csv(text: &str, file: &str, unit: LengthUnit) -> Result<Vec<Self>, FibreSetError> {
         let f = || file.to_string();
         let mut rdr = csv::ReaderBuilder::new()
@@ -443,6 +512,18 @@ impl FibreSet {
     ///
     /// The interpolating CVSF ([`super::Cvsf::new`]) needs all of them; the smoothing
     /// one merges close points and needs only [`FibreSet::validate_structure`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{FibreSet, FibreSetError, LengthUnit};
+    /// // one layer only: no direction across layers
+    /// let csv = "layer,fibre,point,x,y,z\n4,0,0,0,0,0\n4,0,1,9,0,0\n4,1,0,0,5,0\n4,1,1,9,5,0\n";
+    /// let err = FibreSet::parse_csv(csv, "flat.csv", LengthUnit::Millimetre)
+    ///     .and_then(|s| s[0].validate().map(|_| s))
+    ///     .unwrap_err();
+    /// assert!(matches!(err, FibreSetError::SingleLayer { layer: 4, row: 2, .. }));
+    /// assert!(err.to_string().starts_with("flat.csv: row 2: region 'default' has only one layer"));
+    /// ```
     pub fn validate(&self) -> Result<(), FibreSetError> {
         self.validate_named("<fibre set>", true)
     }
@@ -547,6 +628,21 @@ impl FibreSet {
     }
 
     /// Axis-aligned bounding box (min, max) of all points.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{FibreSet, LengthUnit};
+    /// use nalgebra::Vector3;
+    /// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+    /// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+    /// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+    /// # }}}
+    /// let set = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap().remove(0);
+    /// let (lo, hi) = set.bounding_box();
+    /// assert_eq!(lo, Vector3::zeros());
+    /// assert!((hi - Vector3::new(0.03, 0.01, 0.008)).norm() < 1e-15);
+    /// assert_eq!((set.fibre_count(), set.point_count()), (9, 36));
+    /// ```
     pub fn bounding_box(&self) -> (Vector3<f64>, Vector3<f64>) {
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);
@@ -565,6 +661,22 @@ impl FibreSet {
     /// Writes CSV text (header `region,layer,fibre,point,x,y,z`, metres) for several sets.
     ///
     /// `comment` lines are written first, each prefixed with `# `.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::architecture::{FibreSet, LengthUnit};
+    /// # let mut csv = String::from("layer,fibre,point,x,y,z\n");
+    /// # for l in 0..3 { for f in 0..3 { for p in 0..4 {
+    /// #     csv += &format!("{l},{f},{p},{},{},{}\n", 10 * p, 5 * f, 4 * l);
+    /// # }}}
+    /// let sets = FibreSet::parse_csv(&csv, "box.csv", LengthUnit::Millimetre).unwrap();
+    /// let text = FibreSet::to_csv_string(&sets, &["from box.csv"]);
+    /// assert!(text.starts_with("# from box.csv\nregion,layer,fibre,point,x,y,z\n"));
+    /// // read back (metres): the same points (these are exact in 8 decimals of a metre)
+    /// let back = FibreSet::parse_csv(&text, "copy.csv", LengthUnit::Metre).unwrap();
+    /// assert_eq!(back[0].layers[2].fibres[1].points, sets[0].layers[2].fibres[1].points);
+    /// assert_eq!(back[0].point_count(), 36);
+    /// ```
     pub fn to_csv_string(sets: &[FibreSet], comment: &[&str]) -> String {
         let mut s = String::new();
         for c in comment {

@@ -17,6 +17,16 @@ const GL10_W: [f64; 5] = [
 ];
 
 /// Fixed 10-point Gauss–Legendre rule on `[a, b]` (exact for polynomials of degree ≤ 19).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::gauss_legendre_10;
+/// // exact up to degree 19: ∫₀² x¹⁹ dx = 2²⁰ / 20
+/// let got = gauss_legendre_10(&|x: f64| x.powi(19), 0.0, 2.0);
+/// assert!((got / (2f64.powi(20) / 20.0) - 1.0).abs() < 1e-14);
+/// // and close for smooth functions: ∫₀^π sin = 2
+/// assert!((gauss_legendre_10(&f64::sin, 0.0, std::f64::consts::PI) - 2.0).abs() < 1e-12);
+/// ```
 pub fn gauss_legendre_10(f: &impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
     let c = 0.5 * (a + b);
     let h = 0.5 * (b - a);
@@ -49,9 +59,9 @@ pub const MIN_REL_TOL: f64 = 8.0 * f64::EPSILON;
 /// floor of `1e-300`); the finer value is kept.
 ///
 /// The work is bounded whatever `rel_tol` is (a tolerance below round-off would otherwise
-/// never be met): `rel_tol` is raised to at least [`MIN_REL_TOL`], a piece is accepted
+/// never be met): `rel_tol` is raised to at least `MIN_REL_TOL` (8 ε), a piece is accepted
 /// when its two estimates agree to within the round-off of their sum (`64 ε (|left| + |right|)`),
-/// recursion stops at depth [`MAX_DEPTH`], and at most [`MAX_SUBDIVISIONS`] pieces are
+/// recursion stops at depth `MAX_DEPTH` (40), and at most `MAX_SUBDIVISIONS` (2¹³) pieces are
 /// bisected per call (the remaining pieces keep their current estimate).
 ///
 /// # Examples

@@ -8,6 +8,17 @@ use super::muscle::{Muscle, StepError};
 use thiserror::Error;
 
 /// A thread pool could not be started.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{Stepper, StepperError};
+/// // the operating system refusing threads cannot be provoked portably; the message names
+/// // the thread count and the reason
+/// let e = StepperError { threads: 64, reason: "resource temporarily unavailable".into() };
+/// assert_eq!(e.to_string(), "cannot start 64 stepping threads: resource temporarily unavailable");
+/// // one thread runs inline and cannot fail that way
+/// assert_eq!(Stepper::new(1).map(|s| s.threads()).ok(), Some(1));
+/// ```
 #[derive(Debug, Error)]
 #[error("cannot start {threads} stepping threads: {reason}")]
 pub struct StepperError {
@@ -67,6 +78,14 @@ impl Stepper {
     ///
     /// # Failures
     /// [`StepperError`] when the operating system refuses the threads.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::Stepper;
+    /// // never more threads than items
+    /// assert_eq!(Stepper::for_items(8, 3).unwrap().threads(), 3);
+    /// assert_eq!(Stepper::for_items(4, 0).unwrap().threads(), 1);
+    /// ```
     pub fn for_items(threads: usize, items: usize) -> Result<Self, StepperError> {
         let wanted = match threads {
             0 => std::thread::available_parallelism().map_or(1, |c| c.get()),

@@ -34,6 +34,15 @@
 use serde::{Deserialize, Serialize};
 
 /// Error for an invalid Hill-type or activation parameter.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{HillError, HillFibre, HillParameters};
+/// let bad = HillParameters { optimal_length: -0.04, ..Default::default() };
+/// let err = HillFibre::new(bad).unwrap_err();
+/// assert!(matches!(err, HillError::InvalidParameter { name: "optimal_length", value, .. } if value == -0.04));
+/// assert!(err.to_string().starts_with("invalid parameter `optimal_length` = -0.04"));
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum HillError {
     /// A parameter is out of its valid range (or not finite).
@@ -158,6 +167,15 @@ impl Default for DeGrooteFregly2016 {
 
 impl DeGrooteFregly2016 {
     /// Checks the parameters: `e0 > 0`, width scale ≥ 1 (OpenSim's checks), both finite.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::{DeGrooteFregly2016, HillError};
+    /// assert!(DeGrooteFregly2016::default().validate().is_ok());
+    /// // OpenSim requires a width scale of at least 1
+    /// let c = DeGrooteFregly2016 { active_force_width_scale: 0.5, ..Default::default() };
+    /// assert!(matches!(c.validate(), Err(HillError::InvalidParameter { name: "active_force_width_scale", .. })));
+    /// ```
     pub fn validate(&self) -> Result<(), HillError> {
         check(
             "passive_strain_at_one_norm_force",
@@ -480,6 +498,16 @@ impl HillFibre {
 
     /// Normalised velocity `v / (v_max L_opt)`.
     #[inline]
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::{HillFibre, HillParameters};
+    /// let fib = HillFibre::new(HillParameters { optimal_length: 0.04, max_contraction_velocity: 10.0, ..Default::default() }).unwrap();
+    /// assert!((fib.norm_length(0.05) - 1.25).abs() < 1e-15);
+    /// // shortening at v_max · L_opt = 0.4 m/s is ṽ = −1, where the fibre can pull no force
+    /// assert!((fib.norm_velocity(-0.4) + 1.0).abs() < 1e-15);
+    /// assert!(fib.forces(0.04, -0.4, 1.0).active.abs() < 1e-9);
+    /// ```
     pub fn norm_velocity(&self, velocity: f64) -> f64 {
         velocity * self.inv_max_velocity
     }
@@ -530,6 +558,18 @@ impl HillFibre {
     /// Elastic energy stored in the parallel element at `length` (J), zero at
     /// `l̃ = 0.2`: `F_max · L_opt · ∫_{0.2}^{l̃} f_PE`.
     #[inline]
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::{HillFibre, HillParameters};
+    /// let fib = HillFibre::new(HillParameters { max_isometric_force: 50.0, optimal_length: 0.04, ..Default::default() }).unwrap();
+    /// // the energy's derivative is the conservative passive force
+    /// let (l, h) = (0.05, 1e-7);
+    /// let de = (fib.passive_energy(l + h) - fib.passive_energy(l - h)) / (2.0 * h);
+    /// let f = fib.forces(l, 0.0, 0.0).passive_elastic;
+    /// assert!((de - f).abs() < 1e-6 * f, "{de} vs {f}");
+    /// assert!(fib.passive_energy(0.2 * 0.04).abs() < 1e-15); // zero at l̃ = 0.2
+    /// ```
     pub fn passive_energy(&self, length: f64) -> f64 {
         self.params.max_isometric_force
             * self.params.optimal_length
