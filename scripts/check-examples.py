@@ -23,8 +23,14 @@ def items():
             if not m:
                 continue
             j, doc = i - 1, []
-            while j >= 0 and lines[j].lstrip().startswith(("///", "#[")):
-                doc.append(lines[j])
+            while j >= 0:
+                t = lines[j].lstrip()
+                if t.startswith(("///", "#[")):
+                    doc.append(lines[j])
+                elif t.startswith(")]") or (t and not t.startswith("//") and lines[j].startswith(" ")):
+                    pass  # inside an attribute that spans lines (`#[derive(\n ...\n)]`)
+                else:
+                    break
                 j -= 1
             yield path, i + 1, m.group(1), m.group(2), any("# Examples" in d for d in doc)
 

@@ -32,7 +32,7 @@ fi
 # because Cargo unifies dependency features per build).
 log "core alone: no adapter dependency, builds, unit tests pass (--no-default-features)"
 core_deps="$(cargo tree --no-default-features --edges normal --prefix none)"
-if grep -E '^(ros2-client|rustdds|iceoryx2|mcap|plotters|smol|signal-hook|async-channel|clap|serde_json|cdr-encoding) ' <<<"$core_deps"; then
+if grep -E '^(ros2-client|rustdds|iceoryx2|mcap|plotters|smol|signal-hook|async-channel|clap|serde_json|cdr-encoding|roxmltree) ' <<<"$core_deps"; then
   echo "the core depends on an adapter crate (listed above)" >&2
   exit 1
 fi

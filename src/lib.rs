@@ -17,6 +17,8 @@
 //!
 //!  adapters (each a cargo feature; they use the core, the core never uses them)
 //!    io ........ model / fibre files: the model file schema, reads and writes     [io]
+//!      io::spec  parametric muscle specs (`myolattice make`)                      [io]
+//!      io::osim  OpenSim .osim muscles: parameters, path, joint kinematics      [osim]
 //!    emg ....... EMG recordings → excitations for mechanics                        [io]
 //!    interfaces  the ROS 2 message types (CDR), shared by ros, bag and shm       [msgs]
 //!    plot ...... PNG plots of fits and curves                                    [plot]

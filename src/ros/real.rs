@@ -14,7 +14,7 @@ use nalgebra::Vector3;
 use std::path::Path;
 
 /// The real muscle behind the node.
-pub struct RealMuscle {
+pub(crate) struct RealMuscle {
     muscle: Muscle,
     info: BackendInfo,
     /// The last saved good state (see [`MuscleBackend::save_good`]), in buffers made at
