@@ -62,7 +62,7 @@ fn main() {
             }
             Err(e) => {
                 fails += 1;
-                eprintln!("case {case}: fit failed: {e}");
+                eprintln!("case {case}: fit failed: {}", myolattice::error_chain(&e));
             }
         }
     }

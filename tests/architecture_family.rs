@@ -91,12 +91,8 @@ fn random_analytic_muscles_fit_and_measure() {
         let errs = match m.fit_and_compare(case as u64, [6, 6, 6], 3, &opts) {
             Ok(e) => e,
             Err(e) => {
-                let kind = if e.contains("folds") {
-                    "folds"
-                } else {
-                    "refused"
-                };
-                failed.push((case, kind, e));
+                let kind = if e.is_fold() { "folds" } else { "refused" };
+                failed.push((case, kind, myolattice::error_chain(&e)));
                 continue;
             }
         };
@@ -231,7 +227,9 @@ fn issue13_failing_case_fits_across_lattices_and_degrees() {
         for degree in 1..=3 {
             let errs = m
                 .compare_sets(&sets, size, degree, &opts)
-                .unwrap_or_else(|e| panic!("{size:?} degree {degree}: {e}"));
+                .unwrap_or_else(|e| {
+                    panic!("{size:?} degree {degree}: {}", myolattice::error_chain(&e))
+                });
             check(&errs, &format!("{size:?} degree {degree}"));
             assert!(
                 errs[0].smoothed,

@@ -69,10 +69,27 @@ fn run_bounded_cpu(args: &[&dyn AsRef<std::ffi::OsStr>], limit: Duration) -> (Ou
             let tv = |t: libc::timeval| Duration::new(t.tv_sec as u64, t.tv_usec as u32 * 1000);
             let cpu = tv(usage.ru_utime) + tv(usage.ru_stime);
             let (mut stdout, mut stderr) = (Vec::new(), Vec::new());
-            child.stdout.take().unwrap().read_to_end(&mut stdout).unwrap();
-            child.stderr.take().unwrap().read_to_end(&mut stderr).unwrap();
+            child
+                .stdout
+                .take()
+                .unwrap()
+                .read_to_end(&mut stdout)
+                .unwrap();
+            child
+                .stderr
+                .take()
+                .unwrap()
+                .read_to_end(&mut stderr)
+                .unwrap();
             let status = std::process::ExitStatus::from_raw(status);
-            return (Output { status, stdout, stderr }, cpu);
+            return (
+                Output {
+                    status,
+                    stdout,
+                    stderr,
+                },
+                cpu,
+            );
         }
         assert!(r == 0, "wait4 failed: {}", std::io::Error::last_os_error());
         if start.elapsed() > limit {

@@ -1057,20 +1057,73 @@ pub struct HalfErrors {
     pub approximating: bool,
 }
 
+/// Why [`AnalyticMuscle::compare_sets`] could not compare a half.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::synthetic::CompareError;
+/// let e = CompareError::Undefined { region: "posterior".into(), what: "volume" };
+/// assert_eq!(e.to_string(), "region posterior: the closed-form volume is undefined");
+/// assert!(!e.is_fold());
+/// ```
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    /// The fit of the half's digitization failed.
+    #[error("region {region}: fit failed")]
+    Fit {
+        /// The half's region.
+        region: String,
+        /// The fit's error.
+        #[source]
+        source: Box<super::ArchitectureFitError>,
+    },
+    /// Measuring the fitted solid's fibres failed.
+    #[error("region {region}: measuring the fitted fibres failed")]
+    Measure {
+        /// The half's region.
+        region: String,
+        /// The measurement's error.
+        #[source]
+        source: super::MeasureError,
+    },
+    /// The closed form has no value for this half (a fibre never reaches the aponeurosis).
+    #[error("region {region}: the closed-form {what} is undefined")]
+    Undefined {
+        /// The half's region.
+        region: String,
+        /// Which truth.
+        what: &'static str,
+    },
+}
+
+impl CompareError {
+    /// Whether the fit was refused because a solid (or its CVSF) folds.
+    pub fn is_fold(&self) -> bool {
+        matches!(
+            self,
+            CompareError::Fit { source, .. } if matches!(
+                **source,
+                super::ArchitectureFitError::SolidFolds { .. } | super::ArchitectureFitError::CvsfFolds(_)
+            )
+        )
+    }
+}
+
 impl AnalyticMuscle {
     /// Digitizes (seed `seed`), fits every half with [`super::fit_robust`] (lattice
     /// `size`, degree `degree`), measures 256 Sobol fibres and compares mean length, mean
     /// pennation at both ends and volume with the closed form.
     ///
     /// # Failures
-    /// The fit's error, as text with the half's region.
+    /// [`CompareError`] naming the half's region: its fit or measurement failed, or the
+    /// closed form is undefined for it.
     pub fn fit_and_compare(
         &self,
         seed: u64,
         size: [usize; 3],
         degree: usize,
         opts: &super::FitOptions,
-    ) -> Result<Vec<HalfErrors>, String> {
+    ) -> Result<Vec<HalfErrors>, CompareError> {
         let sets = self.digitised(seed);
         self.compare_sets(&sets, size, degree, opts)
     }
@@ -1078,29 +1131,45 @@ impl AnalyticMuscle {
     /// As [`AnalyticMuscle::fit_and_compare`] for given digitizations (one per half).
     ///
     /// # Failures
-    /// The fit's error, as text with the half's region.
+    /// [`CompareError`] naming the half's region: its fit or measurement failed, or the
+    /// closed form is undefined for it.
     pub fn compare_sets(
         &self,
         sets: &[FibreSet],
         size: [usize; 3],
         degree: usize,
         opts: &super::FitOptions,
-    ) -> Result<Vec<HalfErrors>, String> {
+    ) -> Result<Vec<HalfErrors>, CompareError> {
         let seeds = super::sobol_seeds(256);
         let mut out = Vec::new();
         for (half, set) in self.halves.iter().zip(sets) {
-            let fit = super::fit_robust(set, size, [degree; 3], opts)
-                .map_err(|e| format!("{}: {e}", set.region))?;
+            let fit = super::fit_robust(set, size, [degree; 3], opts).map_err(|source| {
+                CompareError::Fit {
+                    region: set.region.clone(),
+                    source: Box::new(source),
+                }
+            })?;
             let solid = &fit.fit.solid;
-            let m = super::measure_fibres(solid, &seeds).map_err(|e| e.to_string())?;
+            let m =
+                super::measure_fibres(solid, &seeds).map_err(|source| CompareError::Measure {
+                    region: set.region.clone(),
+                    source,
+                })?;
             let starts: Vec<Vector3<f64>> =
                 seeds.iter().map(|s| solid.eval(0.0, s[0], s[1])).collect();
-            let truth = Self::truth_at_starts(half, &starts).ok_or("truth undefined")?;
+            let truth =
+                Self::truth_at_starts(half, &starts).ok_or_else(|| CompareError::Undefined {
+                    region: set.region.clone(),
+                    what: "fibre length or pennation",
+                })?;
             let n = m.len() as f64;
             let length = m.iter().map(|f| f.length).sum::<f64>() / n;
             let start = m.iter().map(|f| f.pennation_start).sum::<f64>() / n;
             let end = m.iter().map(|f| f.pennation_end).sum::<f64>() / n;
-            let vt = half.volume().ok_or("volume undefined")?;
+            let vt = half.volume().ok_or_else(|| CompareError::Undefined {
+                region: set.region.clone(),
+                what: "volume",
+            })?;
             out.push(HalfErrors {
                 length: (length - truth.length) / truth.length,
                 start_deg: (start - truth.start).to_degrees(),

@@ -192,6 +192,16 @@ pub enum BagError {
         /// What is wrong.
         message: String,
     },
+    /// A recorder setting is out of range; nothing was created.
+    #[error("RecorderConfig.{field} = {value}: {reason}")]
+    RecorderConfig {
+        /// The setting.
+        field: &'static str,
+        /// Its value.
+        value: String,
+        /// What it must be.
+        reason: &'static str,
+    },
 }
 
 fn write_failed_text(

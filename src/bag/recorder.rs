@@ -194,6 +194,14 @@ impl SimulationRecorder {
         config: RecorderConfig,
         group_names: &[String],
     ) -> Result<Self, BagError> {
+        // before the bag folder exists: a refused setting leaves nothing behind
+        if config.every == 0 {
+            return Err(BagError::RecorderConfig {
+                field: "every",
+                value: "0".into(),
+                reason: "must be at least 1 (record every n-th step)",
+            });
+        }
         let mut bag = BagWriter::create(dir)?;
         let q = config.qos;
         let mut add = |name: &str, def: &MsgDef, qos: Qos| -> Result<Option<TopicId>, BagError> {
@@ -215,13 +223,6 @@ impl SimulationRecorder {
             )?,
             add(&config.model_info, ModelInfo::DEF, Qos::transient_local(1))?,
         ];
-        if config.every == 0 {
-            return Err(BagError::BadValue {
-                topic: String::new(),
-                index: 0,
-                message: "RecorderConfig.every must be at least 1".into(),
-            });
-        }
         Ok(Self {
             bag,
             config,
@@ -314,5 +315,27 @@ impl SimulationRecorder {
     /// Close the bag (also done on drop).
     pub fn finish(self) -> Result<BagSummary, BagError> {
         self.bag.finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_refused_setting_creates_no_bag() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("bag");
+        let config = RecorderConfig {
+            every: 0,
+            ..RecorderConfig::default()
+        };
+        let e = SimulationRecorder::create(&dir, config, &["all".into()]).unwrap_err();
+        assert!(
+            matches!(e, BagError::RecorderConfig { field: "every", .. }),
+            "{e}"
+        );
+        assert!(e.to_string().starts_with("RecorderConfig.every = 0"), "{e}");
+        assert!(!dir.exists(), "the bag folder was created");
     }
 }

@@ -1144,7 +1144,11 @@ impl<S: BagSink> Drop for BagWriter<S> {
     fn drop(&mut self) {
         if self.writer.is_some() && self.failed.is_none() {
             if let Err(e) = self.close() {
-                log::error!("closing bag {}: {}", self.dir.display(), crate::error_chain(&e));
+                log::error!(
+                    "closing bag {}: {}",
+                    self.dir.display(),
+                    crate::error_chain(&e)
+                );
             }
         }
     }

@@ -406,19 +406,21 @@ impl ShmSubscriber {
         let checked = check_header(header, sample.payload().len())
             .map_err(FrameFault::Header)
             .and_then(|layout| {
-            if let Some(why) = non_finite(header, sample.payload()) {
-                return Err(why);
-            }
-            match self.model_shape {
-                Some(model) if model != (layout.lattice_size, layout.degrees, layout.n_fibres) => {
-                    Err(FrameFault::ModelMismatch {
-                        frame: (layout.lattice_size, layout.degrees, layout.n_fibres),
-                        model,
-                    })
+                if let Some(why) = non_finite(header, sample.payload()) {
+                    return Err(why);
                 }
-                _ => Ok(layout),
-            }
-        });
+                match self.model_shape {
+                    Some(model)
+                        if model != (layout.lattice_size, layout.degrees, layout.n_fibres) =>
+                    {
+                        Err(FrameFault::ModelMismatch {
+                            frame: (layout.lattice_size, layout.degrees, layout.n_fibres),
+                            model,
+                        })
+                    }
+                    _ => Ok(layout),
+                }
+            });
         let layout = match checked {
             Ok(l) => l,
             Err(reason) => {

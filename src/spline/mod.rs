@@ -17,6 +17,6 @@ pub use fit::{
     LeastSquares,
 };
 pub use knots::{BasisDers, KnotError, KnotVector, MAX_DEGREE};
-pub use quadrature::{gauss_legendre, integrate_adaptive};
+pub use quadrature::{gauss_legendre, gauss_legendre_10, integrate_adaptive, integrate_piecewise};
 pub use solid::{BSplineSolid, SolidError};
 pub use volume::VolumeIntegrator;
