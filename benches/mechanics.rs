@@ -21,6 +21,20 @@ fn soleus(c: &mut Criterion) {
             m.step().unwrap();
         })
     });
+    // the same with the cells' exact bulk tangent in a 3n x 3n sparse step matrix
+    // (`integrator.tangent: exact_cells`), measured in the same run
+    let mut cfg = MechanicsConfig::default();
+    cfg.integrator.tangent = myolattice::mechanics::StepTangent::ExactCells;
+    let mut m = Muscle::new(&MuscleModel::bundled_soleus(), &cfg).unwrap();
+    m.set_excitation(1.0);
+    for _ in 0..300 {
+        m.step().unwrap();
+    }
+    g.bench_function("soleus_step_1ms_full_activation_exact_cells", |b| {
+        b.iter(|| {
+            m.step().unwrap();
+        })
+    });
     // the legacy configuration without the cells' local volume term: what that term costs per
     // step (the soft default matrix needs it: without it the lattice inverts at full activation)
     let mut cfg = MechanicsConfig::legacy();

@@ -51,6 +51,11 @@ groups: []                    # excitation groups by (v, w) ranges; empty = one 
 # groups:
 #   - {name: medial, v: [0.0, 0.5], w: [0.0, 1.0]}
 #   - {name: lateral, v: [0.5, 1.0], w: [0.0, 1.0]}
+integrator:                   # the linearly implicit step (docs/integrator-limits.md)
+  tangent: bound              # bound = one constant scalar band bounding every stiffness isotropically (cheapest);
+                              # exact_cells = 3n x 3n sparse step matrix with the cells' exact Gauss-Newton bulk tangent,
+                              # refactorised when a cell corner's gradient turns: closes the 1 ms force-velocity (-0.25 v_max)
+                              # and dt-convergence gaps but costs ~1.8x the step (above issue 17's 1.5x), so not the default
 joints: []                    # joints crossed (moment-arm model, docs/kinematics.md); empty = none, at most 8
 # joints:
 #   - name: ankle_angle_r     # matched against sensor_msgs/JointState.name

@@ -1,6 +1,8 @@
 //! Validation of the mechanics on the bundled soleus (issue 4, point 9).
 
-use myolattice::mechanics::{InsertionMode, MechanicsConfig, Muscle, MuscleState, StepError};
+use myolattice::mechanics::{
+    InsertionMode, MechanicsConfig, Muscle, MuscleState, StepError, StepTangent,
+};
 use myolattice::model::MuscleModel;
 
 fn mean(s: &MuscleState, f: impl Fn(&myolattice::mechanics::FibreState) -> f64) -> f64 {
@@ -188,8 +190,20 @@ fn line(m: &Muscle) -> nalgebra::Vector3<f64> {
 
 #[test]
 fn passive_damped_system_never_gains_energy() {
+    passive_release_never_gains_energy(StepTangent::Bound);
+}
+
+/// The same with the cells' exact bulk tangent: its isotropic margin and refresh threshold
+/// must keep the step dissipative (TANGENT_MARGIN, TANGENT_REFRESH).
+#[test]
+fn passive_damped_system_never_gains_energy_with_exact_cell_tangent() {
+    passive_release_never_gains_energy(StepTangent::ExactCells);
+}
+
+fn passive_release_never_gains_energy(tangent: StepTangent) {
     let model = MuscleModel::bundled_soleus();
     let mut cfg = MechanicsConfig::default();
+    cfg.integrator.tangent = tangent;
     cfg.activation.min_activation = 0.0;
     cfg.insertion.mode = InsertionMode::Tendon;
     // the tendon's far end sits 8 mm beyond rest from t = 0: the muscle is released into a stretch
@@ -210,7 +224,7 @@ fn passive_damped_system_never_gains_energy() {
         );
         prev = e;
     }
-    println!("passive release: energy {start:.4e} J -> {prev:.4e} J, peak kinetic {max_ke:.3e} J");
+    println!("passive release ({tangent:?}): energy {start:.4e} J -> {prev:.4e} J, peak kinetic {max_ke:.3e} J");
     assert!(prev < start, "nothing moved");
 }
 
@@ -273,6 +287,48 @@ fn full_activation_at_one_millisecond_is_stable_and_deterministic() {
         .control_points
         .iter()
         .all(|p| p.iter().all(|c| c.is_finite())));
+}
+
+#[test]
+fn exact_cell_tangent_is_stable_deterministic_and_resets() {
+    let mut cfg = MechanicsConfig::default();
+    cfg.integrator.tangent = StepTangent::ExactCells;
+    let model = MuscleModel::bundled_soleus();
+    let run = |m: &mut Muscle| {
+        let mut worst_det = f64::INFINITY;
+        for i in 0..200 {
+            m.set_excitation(if (i / 50) % 2 == 0 { 1.0 } else { 0.0 });
+            m.step().unwrap();
+            if i % 50 == 49 {
+                let solid = m.current_solid();
+                for a in 0..5 {
+                    for b in 0..5 {
+                        for c in 0..5 {
+                            let d = solid
+                                .eval_jacobian(a as f64 / 4.0, b as f64 / 4.0, c as f64 / 4.0)
+                                .1
+                                .determinant();
+                            worst_det = worst_det.min(d);
+                        }
+                    }
+                }
+            }
+        }
+        (m.state().clone(), worst_det)
+    };
+    let mut m = Muscle::new(&model, &cfg).unwrap();
+    let (a, det) = run(&mut m);
+    assert!(det > 0.0, "det J = {det}");
+    assert!(
+        m.tangent_refactorisations() > 0,
+        "the tangent never followed the cells"
+    );
+    let (b, _) = run(&mut Muscle::new(&model, &cfg).unwrap());
+    assert_eq!(a, b, "same inputs must give bit-identical outputs");
+    // a reset muscle steps exactly as a new one (its tangent is refactorised at rest)
+    m.reset();
+    let (c, _) = run(&mut m);
+    assert_eq!(a, c, "a reset muscle must step as a new one");
 }
 
 /// DeGroote–Fregly 2016 passive curve, computed here independently of the library:

@@ -3,7 +3,7 @@
 
 use std::sync::atomic::Ordering;
 
-use myolattice::mechanics::{InsertionMode, MechanicsConfig, Muscle};
+use myolattice::mechanics::{InsertionMode, MechanicsConfig, Muscle, StepTangent};
 use myolattice::model::MuscleModel;
 
 #[path = "support/counting_alloc.rs"]
@@ -13,13 +13,18 @@ use counting_alloc::{ALLOCS, COUNTING};
 #[test]
 fn stepping_allocates_nothing() {
     let model = MuscleModel::bundled_soleus();
-    for mode in [
-        InsertionMode::Isometric,
-        InsertionMode::Prescribed,
-        InsertionMode::Tendon,
+    for (mode, tangent) in [
+        (InsertionMode::Isometric, StepTangent::Bound),
+        (InsertionMode::Prescribed, StepTangent::Bound),
+        (InsertionMode::Tendon, StepTangent::Bound),
+        // the exact tangent refactorises into preallocated storage as the cells turn
+        (InsertionMode::Isometric, StepTangent::ExactCells),
+        (InsertionMode::Prescribed, StepTangent::ExactCells),
+        (InsertionMode::Tendon, StepTangent::ExactCells),
     ] {
         let mut cfg = MechanicsConfig::default();
         cfg.insertion.mode = mode;
+        cfg.integrator.tangent = tangent;
         cfg.insertion.trajectory = vec![[0.0, 0.0], [0.05, 0.003]];
         let mut m = Muscle::new(&model, &cfg).unwrap();
         m.step().unwrap(); // first step outside the count
@@ -35,6 +40,13 @@ fn stepping_allocates_nothing() {
         COUNTING.store(false, Ordering::Relaxed);
         let n = ALLOCS.load(Ordering::Relaxed);
         assert!(sink.is_finite());
-        assert_eq!(n, 0, "{mode:?}: {n} allocations in 60 steps");
+        assert_eq!(n, 0, "{mode:?} {tangent:?}: {n} allocations in 60 steps");
+        if tangent == StepTangent::ExactCells {
+            // the count covered refactorisations, not only steady steps
+            assert!(
+                m.tangent_refactorisations() > 0,
+                "{mode:?}: never refactorised"
+            );
+        }
     }
 }

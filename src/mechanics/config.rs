@@ -180,6 +180,37 @@ pub enum InsertionMode {
     Tendon,
 }
 
+/// How the integrator's step matrix carries the cells' bulk stiffness (`integrator.tangent`).
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{MechanicsConfig, StepTangent};
+/// let c = MechanicsConfig::from_yaml_str("integrator:\n  tangent: exact_cells\n", "<memory>").unwrap();
+/// assert_eq!(c.integrator.tangent, StepTangent::ExactCells);
+/// assert_eq!(MechanicsConfig::default().integrator.tangent, StepTangent::Bound);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepTangent {
+    /// One constant, prefactorised scalar band (the same for x, y and z) that bounds every
+    /// element's stiffness isotropically, the cells' bulk term included.
+    #[default]
+    Bound,
+    /// A 3n × 3n sparse step matrix with the cells' exact anisotropic Gauss–Newton bulk
+    /// tangent Σ (K/8)/det₀ ∇det ∇detᵀ (sparse Cholesky, symbolic factorisation reused),
+    /// refactorised only when a corner's gradient has turned by more than a threshold; every
+    /// other element keeps its scalar bound (see [`crate::mechanics::integrator`]).
+    ExactCells,
+}
+
+/// The integrator's options.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IntegratorConfig {
+    /// How the step matrix carries the cells' bulk stiffness.
+    pub tangent: StepTangent,
+}
+
 /// Boundary condition at the insertion.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -275,6 +306,8 @@ pub struct MechanicsConfig {
     pub groups: Vec<GroupConfig>,
     /// Joints the muscle crosses (moment-arm model, see [`super::joints`]); empty = none.
     pub joints: Vec<JointConfig>,
+    /// The integrator's options.
+    pub integrator: IntegratorConfig,
 }
 
 /// Most joints one muscle may cross (the shared-memory frame's torque capacity).
@@ -298,6 +331,7 @@ impl Default for MechanicsConfig {
             insertion: InsertionConfig::default(),
             groups: Vec::new(),
             joints: Vec::new(),
+            integrator: IntegratorConfig::default(),
         }
     }
 }

@@ -22,7 +22,8 @@
 
 use super::attachments::{Attachments, Dof};
 use super::banded::BandedCholesky;
-use super::config::MechanicsConfig;
+use super::cell_tangent::{CellTangent, ScalarPart, VolumeCell};
+use super::config::{MechanicsConfig, StepTangent};
 use super::elements::global_volume::GlobalVolume;
 use super::elements::{Coupling, StepMatrix};
 use super::muscle::MechanicsError;
@@ -58,11 +59,16 @@ pub(crate) struct Integrator {
     gf: Vec<V3>,
     rhs_along: Vec<V3>,
     gf_along: Vec<V3>,
+    /// With `integrator.tangent: exact_cells`: the 3n × 3n step matrix that replaces the
+    /// bands in the solve.
+    exact: Option<Box<CellTangent>>,
 }
 
 impl Integrator {
     /// Assembles M(1 + hα) + h D̂ + h² K̂ over the free points from the lumped `mass` and the
-    /// elements' `matrix`, and factorises it (and its sliding variant).
+    /// elements' `matrix`, and factorises it (and its sliding variant). With
+    /// `integrator.tangent: exact_cells` it also builds the 3n × 3n matrix with the cells'
+    /// Gauss–Newton bulk tangent of the `cells`' corners at positions `x`.
     ///
     /// # Failures
     /// [`MechanicsError::NotPositiveDefinite`] when a matrix is not positive definite.
@@ -71,6 +77,8 @@ impl Integrator {
         att: &Attachments,
         mass: &[f64],
         matrix: StepMatrix,
+        cells: &[VolumeCell],
+        x: &[V3],
     ) -> Result<Self, MechanicsError> {
         let (couplings, diagonals) = matrix.into_parts();
         let h = config.dt;
@@ -144,6 +152,31 @@ impl Integrator {
         } else {
             0
         };
+        let exact = match config.integrator.tangent {
+            StepTangent::Bound => None,
+            StepTangent::ExactCells => {
+                let diagonal: Vec<f64> = (0..nf).map(|f| band[f * w]).collect();
+                let off_diagonal: Vec<(usize, usize, f64)> = couplings
+                    .iter()
+                    .filter_map(|c| match (att.free_of(c.a), att.free_of(c.b)) {
+                        (Some(a), Some(b)) => Some((a, b, h * c.cw + h * h * c.kw)),
+                        _ => None,
+                    })
+                    .collect();
+                let scalar = ScalarPart {
+                    diagonal: &diagonal,
+                    off_diagonal: &off_diagonal,
+                };
+                Some(Box::new(
+                    CellTangent::new(h, att, scalar, cells, x).map_err(|_| {
+                        MechanicsError::NotPositiveDefinite {
+                            system: "exact-tangent system",
+                            row: 0,
+                        }
+                    })?,
+                ))
+            }
+        };
         Ok(Self {
             h,
             alpha: config.mass_damping,
@@ -156,7 +189,21 @@ impl Integrator {
             gf: vec![V3::zeros(); nf],
             rhs_along: vec![V3::zeros(); along],
             gf_along: vec![V3::zeros(); along],
+            exact,
         })
+    }
+
+    /// Back to rest positions `x`: the exact tangent (if any) is refactorised there unless it
+    /// still is the one it was built with, so a reset muscle steps as a new one.
+    pub(crate) fn reset(&mut self, x: &[V3]) {
+        if let Some(t) = &mut self.exact {
+            t.refresh(x, true);
+        }
+    }
+
+    /// Numeric refactorisations of the exact tangent so far (0 with the scalar bound).
+    pub(crate) fn refactorisations(&self) -> u64 {
+        self.exact.as_ref().map_or(0, |t| t.refactorisations())
     }
 
     /// One step's velocity solve from forces `force` at (x, v): v⁺ into the free points of `v`,
@@ -175,6 +222,9 @@ impl Integrator {
     ) {
         let h = self.h;
         let alpha = self.alpha;
+        if let Some(t) = &mut self.exact {
+            t.refresh(x, false);
+        }
         // D̂ v on the right-hand side, all points (fixed ones have v = 0)
         for (f, &p) in att.free.iter().enumerate() {
             self.rhs[f] = v[p] * (mass[p] * (1.0 + h * alpha)) + force[p] * h;
@@ -211,7 +261,9 @@ impl Integrator {
             }
         }
         // mass damping is α M v: the α part of the diagonal was added to rhs via (1 + hα) above
-        if self.system_along.is_some() {
+        if self.exact.is_some() {
+            self.solve_exact(att, volume, driven_velocity, driven_kinematic);
+        } else if self.system_along.is_some() {
             self.solve_sliding(att, volume, driven_velocity);
         } else if volume.enabled() {
             // Sherman–Morrison for the rank-one volume Jacobian h² k g gᵀ: solve A z = r and
@@ -240,6 +292,66 @@ impl Integrator {
         for (f, &p) in att.free.iter().enumerate() {
             v[p] = self.rhs[f];
             x[p] += self.rhs[f] * h;
+        }
+    }
+
+    /// The implicit solve with the exact cell tangent: the 3n × 3n matrix for the Gauss–Newton
+    /// and scalar parts, the rank-one volume term through Sherman–Morrison on top (with the
+    /// sliding points' known components moved to the right-hand side first).
+    fn solve_exact(
+        &mut self,
+        att: &Attachments,
+        volume: &GlobalVolume,
+        driven_velocity: V3,
+        driven_kinematic: bool,
+    ) {
+        let h = self.h;
+        let e = att.line_of_action;
+        let c_of = |kind: u8| {
+            if kind == 2 {
+                driven_velocity.dot(&e)
+            } else {
+                0.0
+            }
+        };
+        let grad_x = volume.gradient();
+        let enabled = volume.enabled();
+        let hk = h * h * volume.stiffness();
+        // g̃: the volume gradient without its known components; their share to the rhs
+        let mut s0 = 0.0;
+        for (f, &p) in att.free.iter().enumerate() {
+            let g = if enabled { grad_x[p] } else { V3::zeros() };
+            self.gf[f] = if att.slide_kind[p] != 0 {
+                s0 += g.dot(&e) * c_of(att.slide_kind[p]);
+                g - e * g.dot(&e)
+            } else {
+                g
+            };
+        }
+        if enabled && s0 != 0.0 {
+            for f in 0..att.free.len() {
+                self.rhs[f] -= self.gf[f] * (hk * s0);
+            }
+        }
+        let exact = self.exact.as_mut().expect("exact tangent");
+        let driven = driven_kinematic.then_some(driven_velocity);
+        exact.solve(driven, c_of, &mut self.rhs, &mut self.gf, enabled);
+        if enabled {
+            let (mut sz, mut gy) = (0.0, 0.0);
+            for (f, &p) in att.free.iter().enumerate() {
+                let g = grad_x[p];
+                let gt = if att.slide_kind[p] != 0 {
+                    g - e * g.dot(&e)
+                } else {
+                    g
+                };
+                sz += gt.dot(&self.rhs[f]);
+                gy += gt.dot(&self.gf[f]);
+            }
+            let coef = hk * sz / (1.0 + hk * gy);
+            for (r, g) in self.rhs.iter_mut().zip(&self.gf) {
+                *r -= g * coef;
+            }
         }
     }
 

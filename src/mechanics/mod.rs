@@ -20,6 +20,7 @@
 pub mod activation;
 pub mod attachments;
 pub mod banded;
+pub mod cell_tangent;
 pub mod checks;
 pub mod config;
 pub mod elements;

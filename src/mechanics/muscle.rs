@@ -212,7 +212,7 @@ impl Muscle {
         let tissue_links = matrix::tissue_links(&lattice, rest_volume, &config.tissue);
         let aponeuroses = aponeurosis::sheets(model, config, &lattice, frozen_origin)?;
         let fibres = Fibres::new(model, config, &solid, &lattice, &cell_volume)?;
-        let cells = LatticeCells::new(&lattice, &config.tissue)?;
+        let cells = LatticeCells::new(&lattice, &config.tissue, config.integrator.tangent)?;
         let tendon = Tendon::new(
             config,
             &attachments.driven,
@@ -228,7 +228,14 @@ impl Muscle {
         cells.add_to_step_matrix(&mut step_matrix);
         tendon.add_to_step_matrix(&mut step_matrix);
         global_volume.add_to_step_matrix(&mut step_matrix);
-        let integrator = Integrator::new(config, &attachments, &mass, step_matrix)?;
+        let integrator = Integrator::new(
+            config,
+            &attachments,
+            &mass,
+            step_matrix,
+            &cells.volume_cells(),
+            &lattice.rest_x,
+        )?;
 
         let n = lattice.len();
         let nfib = fibres.len();
@@ -282,6 +289,7 @@ impl Muscle {
         let a = self.activation_dynamics.min_activation;
         self.activation.iter_mut().for_each(|x| *x = a);
         self.attachments.reset();
+        self.integrator.reset(&self.x);
         self.time = 0.0;
         self.steps = 0;
         self.update_geometry();
@@ -463,6 +471,31 @@ impl Muscle {
     /// Joint torques τⱼ = rⱼ(θⱼ)·tension (N·m) at `angles` into `out` (one per joint).
     pub fn joint_torques(&self, angles: &[f64], out: &mut [f64]) {
         self.joints.torques(angles, self.tension(), out);
+    }
+
+    /// How often the integrator's exact cell tangent (`integrator.tangent: exact_cells`) has
+    /// been refactorised since the muscle was built; always 0 with the scalar bound.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::mechanics::{MechanicsConfig, Muscle, StepTangent};
+    /// use myolattice::model::MuscleModel;
+    /// use myolattice::spline::BSplineSolid;
+    /// use nalgebra::Vector3;
+    /// let solid = BSplineSolid::from_box([4, 4, 5], [3, 3, 3], Vector3::zeros(), Vector3::new(0.02, 0.04, 0.08));
+    /// let mut config = MechanicsConfig::default();
+    /// config.integrator.tangent = StepTangent::ExactCells;
+    /// let mut m = Muscle::new(&MuscleModel::new("block", "posterior", solid), &config).unwrap();
+    /// assert_eq!(m.tangent_refactorisations(), 0);
+    /// m.set_excitation(1.0);
+    /// for _ in 0..100 {
+    ///     m.step().unwrap();
+    /// }
+    /// // the cells turn and shorten as the fibres contract: the tangent follows them
+    /// assert!(m.tangent_refactorisations() > 0);
+    /// ```
+    pub fn tangent_refactorisations(&self) -> u64 {
+        self.integrator.refactorisations()
     }
 
     /// The state after the last step.

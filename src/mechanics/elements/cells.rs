@@ -6,7 +6,8 @@
 //! the floating-point sums the results depend on.
 
 use super::{cell_volume, matrix, ForceElement, StepMatrix};
-use crate::mechanics::config::TissueConfig;
+use crate::mechanics::cell_tangent::{VolumeCell, TANGENT_MARGIN};
+use crate::mechanics::config::{StepTangent, TissueConfig};
 use crate::mechanics::lattice::Lattice;
 use crate::mechanics::muscle::MechanicsError;
 use nalgebra::{Matrix3, Vector3};
@@ -124,11 +125,21 @@ pub(crate) struct LatticeCells {
 }
 
 impl LatticeCells {
-    /// The cells of `lattice` at its rest points.
+    /// The cells of `lattice` at its rest points. With `tangent` [`StepTangent::ExactCells`]
+    /// the integrator carries the bulk term's exact tangent, and the scalar bound keeps only
+    /// [`TANGENT_MARGIN`] of it.
     ///
     /// # Failures
     /// [`MechanicsError::DegenerateCorner`] for a degenerate cell corner.
-    pub(crate) fn new(lattice: &Lattice, tissue: &TissueConfig) -> Result<Self, MechanicsError> {
+    pub(crate) fn new(
+        lattice: &Lattice,
+        tissue: &TissueConfig,
+        tangent: StepTangent,
+    ) -> Result<Self, MechanicsError> {
+        let bulk_bound = match tangent {
+            StepTangent::Bound => 1.0,
+            StepTangent::ExactCells => TANGENT_MARGIN,
+        };
         let mut cells = Vec::new();
         let mut bounds = Vec::new();
         let kc = tissue.bulk_modulus / 8.0;
@@ -161,7 +172,8 @@ impl LatticeCells {
                                 continue;
                             }
                             let g = [b.cross(&d), d.cross(&a), a.cross(&b)];
-                            let weight = cell_volume::corner_bound(kc, rest_det[c], &g);
+                            let weight =
+                                bulk_bound * cell_volume::corner_bound(kc, rest_det[c], &g);
                             // the matrix: E₀ with the corner's edges along +u, +v, +w (the
                             // parity sign flips exactly the edges that point backwards)
                             let dir = |e: usize| if c & e == 0 { 1.0 } else { -1.0 };
@@ -200,6 +212,23 @@ impl LatticeCells {
             mc,
             bounds,
         })
+    }
+}
+
+impl LatticeCells {
+    /// Every cell's bulk terms for the exact tangent: its points and each corner's
+    /// (K/8)/det₀ (0 for a corner left out); none when the bulk modulus is 0.
+    pub(crate) fn volume_cells(&self) -> Vec<VolumeCell> {
+        if self.kc <= 0.0 {
+            return Vec::new();
+        }
+        self.cells
+            .iter()
+            .map(|cell| VolumeCell {
+                points: cell.points,
+                weight: cell.inv_rest_det.map(|i| self.kc * i),
+            })
+            .collect()
     }
 }
 
