@@ -55,7 +55,8 @@ integrator:                   # the linearly implicit step (docs/integrator-limi
   tangent: bound              # bound = one constant scalar band bounding every stiffness isotropically (cheapest);
                               # exact_cells = 3n x 3n sparse step matrix with the cells' exact Gauss-Newton bulk tangent,
                               # refactorised when a cell corner's gradient turns: closes the 1 ms force-velocity (-0.25 v_max)
-                              # and dt-convergence gaps but costs ~1.8x the step (above issue 17's 1.5x), so not the default
+                              # and dt-convergence gaps, but costs 1.8x the bound step (2.2x legacy, above issue 17's 1.5x)
+                              # and the passive release's energy can rise (+3.6 % at one step), so not the default
 joints: []                    # joints crossed (moment-arm model, docs/kinematics.md); empty = none, at most 8
 # joints:
 #   - name: ankle_angle_r     # matched against sensor_msgs/JointState.name

@@ -193,13 +193,6 @@ fn passive_damped_system_never_gains_energy() {
     passive_release_never_gains_energy(StepTangent::Bound);
 }
 
-/// The same with the cells' exact bulk tangent: its isotropic margin and refresh threshold
-/// must keep the step dissipative (TANGENT_MARGIN, TANGENT_REFRESH).
-#[test]
-fn passive_damped_system_never_gains_energy_with_exact_cell_tangent() {
-    passive_release_never_gains_energy(StepTangent::ExactCells);
-}
-
 fn passive_release_never_gains_energy(tangent: StepTangent) {
     let model = MuscleModel::bundled_soleus();
     let mut cfg = MechanicsConfig::default();

@@ -31,8 +31,12 @@ fn stepping_allocates_nothing() {
         ALLOCS.store(0, Ordering::Relaxed);
         COUNTING.store(true, Ordering::Relaxed);
         let mut sink = 0.0;
-        for i in 0..60 {
-            m.set_excitation(if (i / 20) % 2 == 0 { 1.0 } else { 0.0 });
+        // the exact tangent refactorises a few times on the way from rest to MVC: count
+        // through one
+        let exact = tangent == StepTangent::ExactCells;
+        let steps = if exact { 400 } else { 60 };
+        for i in 0..steps {
+            m.set_excitation(if exact || (i / 20) % 2 == 0 { 1.0 } else { 0.0 });
             let s = m.step().unwrap();
             sink += s.force.norm();
             sink += m.tension() + m.thickness();
@@ -40,7 +44,10 @@ fn stepping_allocates_nothing() {
         COUNTING.store(false, Ordering::Relaxed);
         let n = ALLOCS.load(Ordering::Relaxed);
         assert!(sink.is_finite());
-        assert_eq!(n, 0, "{mode:?} {tangent:?}: {n} allocations in 60 steps");
+        assert_eq!(
+            n, 0,
+            "{mode:?} {tangent:?}: {n} allocations in {steps} steps"
+        );
         if tangent == StepTangent::ExactCells {
             // the count covered refactorisations, not only steady steps
             assert!(
