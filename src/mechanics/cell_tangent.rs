@@ -516,15 +516,15 @@ impl CellTangent {
         if let Some(vd) = driven_velocity {
             for &c in &self.driven_corners {
                 let (corner, g) = (&self.corners[c as usize], &self.frozen[c as usize]);
-                let mut s = 0.0;
-                for k in 0..4 {
-                    if corner.driven[k] {
-                        s += g[k].dot(&vd);
-                    }
-                }
-                for k in 0..4 {
-                    if corner.free[k] != NONE {
-                        rhs[corner.free[k] as usize] -= g[k] * (corner.hw * s);
+                let s: f64 = g
+                    .iter()
+                    .zip(&corner.driven)
+                    .filter(|(_, &d)| d)
+                    .map(|(gk, _)| gk.dot(&vd))
+                    .sum();
+                for (gk, &f) in g.iter().zip(&corner.free) {
+                    if f != NONE {
+                        rhs[f as usize] -= gk * (corner.hw * s);
                     }
                 }
             }
@@ -694,6 +694,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::needless_range_loop)] // (i, j) read clearer as matrix indices
     fn pair_solve_matches_a_dense_cholesky() {
         // a lower-triangular L by columns, diagonal first, with two runs of nested columns
         let n = 7;
@@ -708,9 +709,9 @@ mod tests {
             &[5, 6],
             &[6],
         ];
-        for j in 0..n {
+        for (j, rows) in pattern.iter().enumerate() {
             for i in j..n {
-                if pattern[j].contains(&i) {
+                if rows.contains(&i) {
                     let v = if i == j {
                         2.0 + j as f64
                     } else {
