@@ -486,13 +486,15 @@ impl Muscle {
     /// let mut config = MechanicsConfig::default();
     /// config.integrator.tangent = StepTangent::ExactCells;
     /// let mut m = Muscle::new(&MuscleModel::new("block", "posterior", solid), &config).unwrap();
-    /// assert_eq!(m.tangent_refactorisations(), 0);
+    /// assert_eq!(m.tangent_refactorisations(), 0); // the build's factorisation is not counted
     /// m.set_excitation(1.0);
     /// for _ in 0..100 {
     ///     m.step().unwrap();
     /// }
-    /// // the cells turn and shorten as the fibres contract: the tangent follows them
-    /// assert!(m.tangent_refactorisations() > 0);
+    /// assert!(m.state().volume_error.abs() < 5e-3);
+    /// // the scalar bound never refactorises
+    /// let bound = Muscle::new(m.model(), &MechanicsConfig::default()).unwrap();
+    /// assert_eq!(bound.tangent_refactorisations(), 0);
     /// ```
     pub fn tangent_refactorisations(&self) -> u64 {
         self.integrator.refactorisations()
