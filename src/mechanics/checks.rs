@@ -161,7 +161,7 @@ fn first_inverted_cell(size: [usize; 3], x: &[V3]) -> Option<[usize; 3]> {
 /// positions, velocities, excitations, activations, time, step count and the insertion drive.
 /// Everything else a [`Muscle`](super::Muscle) holds is either fixed at construction or
 /// recomputed from these, so restoring one gives the same state, bit for bit, as when it was
-/// saved.
+/// saved (an exact cell tangent, `integrator.tangent: exact_cells`, is refactorised there).
 ///
 /// Saving into an existing checkpoint of the same muscle copies into its buffers and
 /// allocates nothing, so a real-time loop can keep one.
