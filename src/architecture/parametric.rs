@@ -130,6 +130,22 @@ pub struct MuscleSpec {
 }
 
 /// The four architecture kinds.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, MuscleSpec};
+/// // written in lower case in a spec file, and back
+/// let k: ArchitectureKind = serde_saphyr::from_str("bipennate").unwrap();
+/// assert_eq!(k, ArchitectureKind::Bipennate);
+/// assert_eq!(serde_saphyr::to_string(&k).unwrap().trim(), "bipennate");
+/// // one compartment, two mirrored ones, or `compartments` of them
+/// for (kind, n) in [(ArchitectureKind::Unipennate, 1), (ArchitectureKind::Bipennate, 2)] {
+///     assert_eq!(MuscleSpec::example(kind).build().unwrap().compartments.len(), n);
+/// }
+/// let mut s = MuscleSpec::example(ArchitectureKind::Multipennate);
+/// s.compartments = Some(5);
+/// assert_eq!(s.build().unwrap().compartments.len(), 5);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ArchitectureKind {
@@ -155,6 +171,23 @@ impl ArchitectureKind {
 }
 
 /// Belly shape.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, Body, MuscleSpec};
+/// // a pennate muscle given by its belly length: S = length − ℓ₁ cos α₁
+/// let mut s = MuscleSpec::example(ArchitectureKind::Unipennate);
+/// s.aponeurosis.as_mut().unwrap().length = None;
+/// s.belly.length = Some(0.09);
+/// let m = s.build().unwrap();
+/// let Body::Pennate(b) = &m.compartments[0].body else { panic!("a pennate body") };
+/// let (l1, a1) = (s.fibres.as_ref().unwrap().length[1], s.fibres.as_ref().unwrap().pennation_deg[1]);
+/// assert!((b.half.extent - (0.09 - l1 * a1.to_radians().cos())).abs() < 1e-15);
+/// // giving both lengths is an error that names both
+/// s.aponeurosis.as_mut().unwrap().length = Some(0.06);
+/// let e = s.validate().unwrap_err().to_string();
+/// assert!(e.contains("aponeurosis.length = 0.06") && e.contains("belly.length = 0.09"), "{e}");
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BellySpec {
@@ -176,6 +209,22 @@ pub struct BellySpec {
 }
 
 /// The deep aponeurosis of a pennate compartment.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{AponeurosisSpec, ArchitectureKind, Body, MuscleSpec};
+/// let a: AponeurosisSpec = serde_saphyr::from_str("{length: 0.06, width: [0.03, 0.025]}").unwrap();
+/// let s = MuscleSpec::example(ArchitectureKind::Multipennate); // 4 compartments: 2 pairs
+/// assert_eq!(s.aponeurosis.as_ref(), Some(&a));
+/// for (i, c) in s.build().unwrap().compartments.iter().enumerate() {
+///     let Body::Pennate(b) = &c.body else { panic!("a pennate body") };
+///     // each pair is width / pairs wide, the pairs side by side
+///     assert_eq!(b.half.width, 0.03 / 2.0);
+///     assert_eq!(b.z_offset, (i / 2) as f64 * 0.015);
+///     // the width scale m(x) = 1 + m'x runs from 1 to the distal / proximal width ratio
+///     assert!((1.0 + b.taper * 0.06 - 0.025 / 0.03).abs() < 1e-15);
+/// }
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AponeurosisSpec {
@@ -189,6 +238,24 @@ pub struct AponeurosisSpec {
 
 /// Fibre length and pennation of a pennate compartment, proximal → distal (1 value = no
 /// gradient, 2 = linear gradient along the deep aponeurosis).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, CurvatureSpec, FibreSpec, MuscleSpec};
+/// // one value each (no gradient) between flat, parallel aponeuroses
+/// let mut s = MuscleSpec::example(ArchitectureKind::Unipennate);
+/// s.fibres = Some(FibreSpec { length: vec![0.04], pennation_deg: vec![25.0] });
+/// s.curvature = CurvatureSpec::default();
+/// s.belly.thickness_across = None;
+/// let c = &s.build().unwrap().compartments[0];
+/// for v in [0.0, 0.5, 1.0] {
+///     // every mid-width fibre has the requested length, and meets both aponeuroses at α
+///     let t = c.truth_at(v, 0.5).unwrap();
+///     assert!((t.length - 0.04).abs() < 1e-12);
+///     assert!((t.start.to_degrees() - 25.0).abs() < 1e-9);
+///     assert!((t.end - t.start).abs() < 1e-9);
+/// }
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FibreSpec {
@@ -199,6 +266,29 @@ pub struct FibreSpec {
 }
 
 /// Curvatures (m); all default 0.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, CurvatureSpec, FibreSpec, MuscleSpec};
+/// let mut s = MuscleSpec::example(ArchitectureKind::Unipennate);
+/// s.fibres = Some(FibreSpec { length: vec![0.04], pennation_deg: vec![25.0] });
+/// s.curvature = CurvatureSpec::default();
+/// let sum = s.build().unwrap().compartments[0].summary();
+/// // flat: the superficial aponeurosis is the deep one moved along the fibres, S long
+/// let big_s = s.aponeurosis.as_ref().unwrap().length.unwrap();
+/// assert!((sum.superficial_aponeurosis_length_m.unwrap() - big_s).abs() < 1e-12);
+/// // a bulge δ makes it a parabola on the chord S, end slopes ±k with k = 4δ/S
+/// let delta = 0.002;
+/// s.curvature.superficial_sag = delta;
+/// let c = &s.build().unwrap().compartments[0];
+/// let k = 4.0 * delta / big_s;
+/// let arc = 0.5 * big_s * ((1.0 + k * k).sqrt() + k.asinh() / k);
+/// let sum = c.summary();
+/// assert!((sum.superficial_aponeurosis_length_m.unwrap() - arc).abs() < 1e-10);
+/// // the end fibres keep the requested length, the middle one reaches further out
+/// assert!((sum.fibres[2].truth.length - 0.04).abs() < 1e-12);
+/// assert!(sum.fibres[1].truth.length > 0.04);
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CurvatureSpec {
@@ -224,6 +314,25 @@ pub struct CurvatureSpec {
 ///
 /// Default: origin the whole U0 face, bonded; tendon edge V1 (the distal edge of the
 /// superficial aponeurosis) for pennate muscles, U1 (the whole distal end) for fusiform.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, AttachmentSpec, MuscleSpec};
+/// use myolattice::model::Face;
+/// // hold the proximal half of the deep aponeurosis; the tendon leaves the distal edge
+/// let a: AttachmentSpec =
+///     serde_saphyr::from_str("origin: {v: [0, 0.5]}\ninsertion: {tendon_edge: V1}").unwrap();
+/// assert_eq!((a.origin.face, a.origin.w, a.origin.sliding), (Face::U0, [0.0, 1.0], false));
+/// let mut s = MuscleSpec::example(ArchitectureKind::Unipennate);
+/// s.attachments = Some(a);
+/// let r = s.build().unwrap().compartments[0].attachments.clone();
+/// assert_eq!((r.origin_face, r.insertion_face), (Face::U0, Face::U1));
+/// assert_eq!((r.origin_v, r.tendon_edge), ([0.0, 0.5], Face::V1));
+/// // the tendon may leave the insertion face, not the origin face
+/// s.attachments.as_mut().unwrap().insertion.tendon_edge = Some(Face::U0);
+/// let e = s.validate().unwrap_err().to_string();
+/// assert!(e.contains("attachments.insertion.tendon_edge = U0"), "{e}");
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AttachmentSpec {
@@ -236,6 +345,26 @@ pub struct AttachmentSpec {
 }
 
 /// The origin patch: a (v, w) region of face U0 or U1.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{
+///     ArchitectureKind, AttachmentSpec, InsertionSpec, MuscleSpec, OriginSpec,
+/// };
+/// use myolattice::model::Face;
+/// // every field has a default: the whole face U0, bonded
+/// let o: OriginSpec = serde_saphyr::from_str("{}").unwrap();
+/// assert_eq!(o, OriginSpec::default());
+/// assert_eq!((o.face, o.v, o.w, o.sliding), (Face::U0, [0.0, 1.0], [0.0, 1.0], false));
+/// // a range runs forwards inside [0, 1]
+/// let mut s = MuscleSpec::example(ArchitectureKind::Fusiform);
+/// s.attachments = Some(AttachmentSpec {
+///     origin: OriginSpec { v: [0.6, 0.2], ..o },
+///     insertion: InsertionSpec::default(),
+/// });
+/// let e = s.validate().unwrap_err().to_string();
+/// assert!(e.contains("attachments.origin.v = [0.6, 0.2]"), "{e}");
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OriginSpec {
@@ -254,6 +383,31 @@ pub struct OriginSpec {
 }
 
 /// The insertion: the face opposite the origin; where its tendon leaves.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{
+///     ArchitectureKind, AttachmentSpec, InsertionSpec, MuscleSpec, OriginSpec,
+/// };
+/// use myolattice::model::Face;
+/// // no tendon edge given: the distal edge V1 (pennate) or the whole insertion face (fusiform)
+/// for (kind, edge) in [(ArchitectureKind::Unipennate, Face::V1), (ArchitectureKind::Fusiform, Face::U1)] {
+///     let mut s = MuscleSpec::example(kind);
+///     s.attachments = Some(AttachmentSpec {
+///         origin: OriginSpec::default(),
+///         insertion: InsertionSpec::default(),
+///     });
+///     assert_eq!(s.build().unwrap().compartments[0].attachments.tendon_edge, edge);
+/// }
+/// // the insertion face is the one opposite the origin
+/// let mut s = MuscleSpec::example(ArchitectureKind::Fusiform);
+/// s.attachments = Some(AttachmentSpec {
+///     origin: OriginSpec { face: Face::U1, ..Default::default() },
+///     insertion: InsertionSpec { sliding: true, ..Default::default() },
+/// });
+/// let r = s.build().unwrap().compartments[0].attachments.clone();
+/// assert_eq!((r.insertion_face, r.tendon_edge, r.insertion_sliding), (Face::U0, Face::U0, true));
+/// ```
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InsertionSpec {
@@ -285,6 +439,31 @@ impl Default for OriginSpec {
 }
 
 /// How the generated muscle is digitized (per compartment).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, DigitiseSpec, MuscleSpec};
+/// let d: DigitiseSpec = serde_saphyr::from_str("{layers: 3}").unwrap();
+/// assert_eq!(d, DigitiseSpec { layers: 3, ..DigitiseSpec::default() });
+/// let mut s = MuscleSpec::example(ArchitectureKind::Unipennate);
+/// s.digitise = DigitiseSpec { fibres: 4, points: 5, ..d };
+/// let m = s.build().unwrap();
+/// let (set, c) = (m.digitised().remove(0), &m.compartments[0]);
+/// assert_eq!((set.fibre_count(), set.point_count()), (3 * 4, 3 * 4 * 5));
+/// // noise-free points on straight fibres: each polyline is as long as its fibre's truth
+/// for (k, layer) in set.layers.iter().enumerate() {
+///     let w = k as f64 / 2.0;
+///     let w = if c.w_reversed { 1.0 - w } else { w };
+///     for (j, f) in layer.fibres.iter().enumerate() {
+///         let t = c.truth_at(j as f64 / 3.0, w).unwrap();
+///         assert!((f.polyline_length() - t.length).abs() < 1e-12);
+///     }
+/// }
+/// // the noise SD is bounded
+/// s.digitise.noise = 0.02;
+/// let e = s.validate().unwrap_err().to_string();
+/// assert!(e.contains("digitise.noise = 0.02"), "{e}");
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DigitiseSpec {
@@ -331,6 +510,26 @@ impl Default for DigitiseSpec {
 }
 
 /// How the digitization is fitted (the options of `myolattice fit`).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::fit_fibre_set;
+/// use myolattice::architecture::parametric::{ArchitectureKind, FitSpec, MuscleSpec};
+/// let f: FitSpec = serde_saphyr::from_str("{degree: 2}").unwrap();
+/// assert_eq!(f, FitSpec { degree: 2, ..FitSpec::default() });
+/// // the lattice needs degree + 1 control points or more in each direction
+/// let mut s = MuscleSpec::example(ArchitectureKind::Unipennate);
+/// s.fit = FitSpec { lattice: [3, 6, 6], degree: 3 };
+/// let e = s.validate().unwrap_err().to_string();
+/// assert!(e.contains("fit.lattice[0] = 3") && e.contains("degree + 1 = 4"), "{e}");
+/// // what `make` does with it: fit the digitization, close to the closed-form volume
+/// s.fit = FitSpec { lattice: [4, 5, 4], degree: 2 };
+/// let m = s.build().unwrap();
+/// let fit = fit_fibre_set(&m.digitised()[0], m.fit.lattice, [m.fit.degree; 3]).unwrap();
+/// assert_eq!((fit.solid.size(), fit.solid.degrees()), ([4, 5, 4], [2, 2, 2]));
+/// let v = m.volume().unwrap();
+/// assert!((fit.solid.volume() - v).abs() < 0.02 * v);
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FitSpec {
@@ -359,6 +558,25 @@ impl Default for FitSpec {
 }
 
 /// A spec value that is missing, out of range or inconsistent: names the field and value.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, MuscleSpec, SpecError};
+/// // Field: a value out of range, named with its index
+/// let mut s = MuscleSpec::example(ArchitectureKind::Unipennate);
+/// s.fibres.as_mut().unwrap().length[1] = -0.01;
+/// match s.build().unwrap_err() {
+///     SpecError::Field { field, value, .. } => assert_eq!((&*field, &*value), ("fibres.length[1]", "-0.01")),
+///     e => panic!("{e}"),
+/// }
+/// // Geometry: valid values that give no muscle (a belly shorter than the last fibre's reach)
+/// let mut s = MuscleSpec::example(ArchitectureKind::Unipennate);
+/// s.aponeurosis.as_mut().unwrap().length = None;
+/// s.belly.length = Some(0.02);
+/// let e = s.build().unwrap_err();
+/// assert!(matches!(e, SpecError::Geometry { .. }));
+/// assert!(e.to_string().starts_with("belly.length = 0.02"), "{e}");
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SpecError {
     /// A field's value is out of range.
@@ -860,6 +1078,22 @@ fn finite(field: &str, v: f64) -> Result<(), SpecError> {
 }
 
 /// A quadratic profile `P(ξ)`, ξ ∈ [0, 1], through the proximal, middle and distal values.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::Profile;
+/// let p = Profile { values: [0.012, 0.03, 0.014] };
+/// // through its three values, the slope its derivative
+/// assert_eq!((p.at(0.0), p.at(1.0)), (0.012, 0.014));
+/// assert!((p.at(0.5) - 0.03).abs() < 1e-15);
+/// let h = 1e-6;
+/// for x in [0.0, 0.3, 1.0] {
+///     assert!((p.slope(x) - (p.at(x + h) - p.at(x - h)) / (2.0 * h)).abs() < 1e-9);
+/// }
+/// // the ends' midpoint in the middle makes it linear: a constant slope, end − start
+/// let l = Profile { values: [0.01, 0.015, 0.02] };
+/// assert!((l.slope(0.2) - 0.01).abs() < 1e-15 && (l.slope(0.9) - 0.01).abs() < 1e-15);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Profile {
     /// Values at ξ = 0, ½, 1.
@@ -889,6 +1123,29 @@ impl Profile {
 }
 
 /// A fusiform belly (see the module docs).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{FusiformBelly, Profile};
+/// use nalgebra::Vector3;
+/// // linear width, constant thickness, no bow: the edge fibre p = 1 is a straight line
+/// let (l, w0, w1, t) = (0.1, 0.01, 0.02, 0.008);
+/// let b = FusiformBelly {
+///     length: l,
+///     width: Profile { values: [w0, 0.5 * (w0 + w1), w1] },
+///     thickness: Profile { values: [t; 3] },
+///     bow: 0.0,
+/// };
+/// let chord = b.point(1.0, 0.0, l) - b.point(1.0, 0.0, 0.0);
+/// assert!((chord - Vector3::new(l, 0.0, 0.5 * (w1 - w0))).norm() < 1e-15);
+/// let truth = b.truth(1.0, 0.0);
+/// assert!((truth.length - chord.norm()).abs() < 1e-12);
+/// // it meets both end planes at asin(L / length)
+/// assert!((truth.start - (l / chord.norm()).asin()).abs() < 1e-12);
+/// assert!((truth.end - truth.start).abs() < 1e-12);
+/// // volume ∫ W T dx: the mean width times the thickness and the length
+/// assert!((b.volume() - l * t * 0.5 * (w0 + w1)).abs() < 1e-15);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FusiformBelly {
     /// Belly length L (m).
@@ -967,6 +1224,34 @@ impl FusiformBelly {
 
 /// A pennate compartment: a [`PennateHalf`] whose width is scaled linearly along x about
 /// the muscle's centre line (see the module docs).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::PennateBlock;
+/// use myolattice::architecture::synthetic::PennateHalf;
+/// // flat, parallel aponeuroses h = 10 mm apart, fibres at 30°, S = 50 mm, W = 20 mm
+/// let (h, a, big_s, w) = (0.01, 30f64.to_radians(), 0.05, 0.02);
+/// let half = PennateHalf {
+///     extent: big_s, width: w, alpha: (a, a), thickness: (h, 0.0, 0.0),
+///     phi: (1.0, 1.0), deep_curvature: 0.0, side: 1.0,
+/// };
+/// let block = PennateBlock { half, z_offset: 0.0, z_centre: 0.5 * w, taper: 0.0 };
+/// // untapered: every fibre is h / sin α long and meets both aponeuroses at α; volume S h W
+/// let t = block.truth(0.02, 0.005).unwrap();
+/// assert!((t.length - h / a.sin()).abs() < 1e-15);
+/// assert!((t.start - a).abs() < 1e-12 && (t.end - a).abs() < 1e-12);
+/// assert!((block.volume().unwrap() / (big_s * h * w) - 1.0).abs() < 1e-12);
+/// // the width tapers to half at x = S: the centre-line fibre keeps its length, an edge
+/// // fibre is the (straight) chord between its ends
+/// let tapered = PennateBlock { taper: -0.5 / big_s, ..block };
+/// assert!((tapered.truth(0.02, 0.5 * w).unwrap().length - h / a.sin()).abs() < 1e-15);
+/// let chord = tapered.point(0.02, h / a.sin(), 0.0) - tapered.point(0.02, 0.0, 0.0);
+/// assert!((tapered.truth(0.02, 0.0).unwrap().length - chord.norm()).abs() < 1e-14);
+/// // volume W ∫∫ m(x) dA = S h W (1 + m' x̄), x̄ = (S + h cot α) / 2 the section's centroid
+/// let xbar = 0.5 * (big_s + h / a.tan());
+/// let v = big_s * h * w * (1.0 + tapered.taper * xbar);
+/// assert!((tapered.volume().unwrap() / v - 1.0).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PennateBlock {
     /// The untapered half, in its local z ∈ [0, W].
@@ -1130,6 +1415,21 @@ impl PennateBlock {
 }
 
 /// One compartment's closed-form body.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, Body, MuscleSpec};
+/// let s = MuscleSpec::example(ArchitectureKind::Fusiform);
+/// let m = s.build().unwrap();
+/// let Body::Fusiform(f) = &m.compartments[0].body else { panic!("a fusiform body") };
+/// // the spec's belly as written: three widths give the quadratic through them
+/// assert_eq!(Some(f.length), s.belly.length);
+/// assert_eq!(Some(f.width.values.to_vec()), s.belly.width);
+/// assert_eq!(f.bow, s.curvature.bow);
+/// // a pennate compartment's deep aponeurosis is the spec's
+/// let m = MuscleSpec::example(ArchitectureKind::Unipennate).build().unwrap();
+/// assert!(matches!(m.compartments[0].body, Body::Pennate(b) if b.half.extent == 0.06));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Body {
     /// A pennate compartment.
@@ -1140,6 +1440,21 @@ pub enum Body {
 
 /// A fibre's length (m) and its angles (radians) to the start face U0 and the end face U1:
 /// what [`super::measure_fibres`] measures.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, MuscleSpec};
+/// let s = MuscleSpec::example(ArchitectureKind::Fusiform);
+/// let c = &s.build().unwrap().compartments[0];
+/// // the central fibre follows the bow 4 b ξ (1 − ξ): a parabola with end slopes ±k, k = 4b/L
+/// let (l, b) = (s.belly.length.unwrap(), s.curvature.bow);
+/// let k = 4.0 * b / l;
+/// let t = c.truth_at(0.5, 0.5).unwrap();
+/// assert!((t.length - 0.5 * l * ((1.0 + k * k).sqrt() + k.asinh() / k)).abs() < 1e-12);
+/// // it leaves and meets the end planes at the same angle, atan(1 / k)
+/// assert!((t.start - (1.0 / k).atan()).abs() < 1e-12);
+/// assert!((t.end - t.start).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FibreTruth {
     /// Fibre length (m).
@@ -1151,6 +1466,29 @@ pub struct FibreTruth {
 }
 
 /// Attachments resolved to one fitted compartment's faces (the mechanics config fields).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{
+///     ArchitectureKind, AttachmentSpec, InsertionSpec, MuscleSpec, OriginSpec,
+/// };
+/// use myolattice::model::Face;
+/// // hold the first quarter of the spec's width; the tendon leaves along the W0 edge
+/// let mut s = MuscleSpec::example(ArchitectureKind::Bipennate);
+/// s.attachments = Some(AttachmentSpec {
+///     origin: OriginSpec { w: [0.0, 0.25], ..Default::default() },
+///     insertion: InsertionSpec { tendon_edge: Some(Face::W0), sliding: false },
+/// });
+/// let m = s.build().unwrap();
+/// // the mirrored halves have opposite handedness in the spec's (u, v, w)
+/// assert_ne!(m.compartments[0].w_reversed, m.compartments[1].w_reversed);
+/// for c in &m.compartments {
+///     // in the fitted model's (v, w): mirrored where the model's w runs opposite to the spec's
+///     let (w, edge) = if c.w_reversed { ([0.75, 1.0], Face::W1) } else { ([0.0, 0.25], Face::W0) };
+///     let r = &c.attachments;
+///     assert_eq!((r.origin_v, r.origin_w, r.tendon_edge), ([0.0, 1.0], w, edge));
+/// }
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ResolvedAttachments {
     /// The model's origin face (U0 or U1).
@@ -1170,6 +1508,22 @@ pub struct ResolvedAttachments {
 }
 
 /// One compartment: its region name, body, digitization orientation and attachments.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, MuscleSpec};
+/// let m = MuscleSpec::example(ArchitectureKind::Unipennate).build().unwrap();
+/// let c = &m.compartments[0];
+/// assert_eq!(c.region, "unipennate");
+/// // pennate fibres are straight: the chord from u = 0 to u = 1 is the truth's length
+/// let (v, w) = (0.3, 0.7);
+/// let (a, b) = (c.point(v, w, 0.0), c.point(v, w, 1.0));
+/// let t = c.truth_at(v, w).unwrap();
+/// assert!(((b - a).norm() - t.length).abs() < 1e-12);
+/// // the fibre's start point maps back to the same fibre
+/// let back = c.truth_at_start(&a).unwrap();
+/// assert!((back.length - t.length).abs() < 1e-12 && (back.start - t.start).abs() < 1e-9);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Compartment {
     /// Region name (the fibre CSV's `region`, and the model's).
@@ -1374,6 +1728,27 @@ impl Compartment {
 }
 
 /// Derived figures of one compartment (written to `architecture.json` by `make`).
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, MuscleSpec};
+/// let s = MuscleSpec::example(ArchitectureKind::Unipennate);
+/// let c = &s.build().unwrap().compartments[0];
+/// let sum = c.summary();
+/// let f = s.fibres.as_ref().unwrap();
+/// // the proximal and distal mid-width fibres have the requested lengths and pennations
+/// for (named, i) in [(&sum.fibres[0], 0), (&sum.fibres[2], 1)] {
+///     assert!((named.truth.length - f.length[i]).abs() < 1e-12);
+///     assert!((named.truth.start.to_degrees() - f.pennation_deg[i]).abs() < 1e-9);
+/// }
+/// // the proximal thickness is the first fibre's rise, ℓ₀ sin α₀
+/// assert!((sum.thickness_m[0] - f.length[0] * f.pennation_deg[0].to_radians().sin()).abs() < 1e-12);
+/// assert_eq!(sum.deep_aponeurosis_length_m, s.aponeurosis.as_ref().unwrap().length);
+/// assert_eq!(sum.volume_m3, c.volume());
+/// // what `make` writes to architecture.json
+/// let json = serde_json::to_value(&sum).unwrap();
+/// assert_eq!(json["region"], "unipennate");
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CompartmentSummary {
     /// Region name.
@@ -1399,6 +1774,20 @@ pub struct CompartmentSummary {
 }
 
 /// A named fibre of a [`CompartmentSummary`] and its truth.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, MuscleSpec};
+/// let m = MuscleSpec::example(ArchitectureKind::Fusiform).build().unwrap();
+/// let c = &m.compartments[0];
+/// let fibres = c.summary().fibres;
+/// for nf in &fibres {
+///     assert_eq!(Some(nf.truth), c.truth_at(nf.v, nf.w), "{}", nf.label);
+/// }
+/// // the edge fibre also runs out across the width, so it is longer than the central one
+/// assert_eq!((fibres[0].label.as_str(), fibres[1].label.as_str()), ("centre", "edge of the width"));
+/// assert!(fibres[1].truth.length > fibres[0].truth.length);
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct NamedFibre {
     /// Which fibre.
@@ -1412,6 +1801,20 @@ pub struct NamedFibre {
 }
 
 /// A built muscle: its compartments and how to digitize and fit them.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, MuscleSpec};
+/// let m = MuscleSpec::example(ArchitectureKind::Bipennate).build().unwrap();
+/// assert_eq!(m.kind, ArchitectureKind::Bipennate);
+/// let regions: Vec<_> = m.compartments.iter().map(|c| c.region.as_str()).collect();
+/// assert_eq!(regions, ["bipennate_0", "bipennate_1"]);
+/// // two mirror images: equal volumes, the total twice one of them
+/// let (v0, v1) = (m.compartments[0].volume().unwrap(), m.compartments[1].volume().unwrap());
+/// assert!((v0 - v1).abs() < 1e-12 * v0);
+/// assert!((m.volume().unwrap() - 2.0 * v0).abs() < 1e-12 * v0);
+/// assert_eq!(m.summaries().len(), m.compartments.len());
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParametricMuscle {
     /// Muscle name.

@@ -23,6 +23,30 @@ use crate::architecture::parametric::{Compartment, MuscleSpec, ParametricMuscle,
 use crate::architecture::FibreSet;
 
 /// An error reading a spec file or writing `make`'s outputs: names the file.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{MuscleSpec, SpecError};
+/// use myolattice::io::spec::SpecFileError;
+/// let ok = "format: myolattice-spec\nversion: 1\nname: m\narchitecture: unipennate\n\
+///           aponeurosis: {length: 0.06, width: [0.03]}\n\
+///           fibres: {length: [0.04], pennation_deg: [25]}\n";
+/// assert!(MuscleSpec::from_yaml_str(ok, "m.yaml").is_ok());
+/// // Parse: a field the schema does not know
+/// let e = MuscleSpec::from_yaml_str(&format!("{ok}colour: red\n"), "m.yaml").unwrap_err();
+/// assert!(matches!(&e, SpecFileError::Parse { file, .. } if file == "m.yaml"));
+/// assert!(e.to_string().contains("colour"), "{e}");
+/// // Invalid: a value out of range, named after the file
+/// let e = MuscleSpec::from_yaml_str(&ok.replace("version: 1", "version: 2"), "m.yaml").unwrap_err();
+/// assert!(matches!(&e, SpecFileError::Invalid { error: SpecError::Field { field, .. }, .. } if field == "version"));
+/// assert!(e.to_string().starts_with("m.yaml: version = 2"), "{e}");
+/// // Io: a file that is not there
+/// let dir = tempfile::tempdir().unwrap();
+/// let missing = dir.path().join("none.yaml");
+/// let e = MuscleSpec::load(&missing).unwrap_err();
+/// assert!(matches!(e, SpecFileError::Io { .. }));
+/// assert!(e.to_string().starts_with(&missing.display().to_string()), "{e}");
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum SpecFileError {
     /// The file cannot be read or written.
@@ -124,6 +148,28 @@ pub fn mechanics_yaml(c: &Compartment, spec_file: &str) -> String {
 }
 
 /// The files `make` wrote before fitting.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, MuscleSpec};
+/// use myolattice::architecture::{FibreSet, LengthUnit};
+/// use myolattice::io::spec::write_make_inputs;
+/// let m = MuscleSpec::example(ArchitectureKind::Bipennate).build().unwrap();
+/// let sets = m.digitised();
+/// let dir = tempfile::tempdir().unwrap();
+/// let files = write_make_inputs(dir.path(), &m, &sets, "bipennate.yaml").unwrap();
+/// // one model path and one mechanics config per compartment, named after its region
+/// assert_eq!(files.compartments.len(), m.compartments.len());
+/// for ((region, model, mech), c) in files.compartments.iter().zip(&m.compartments) {
+///     assert_eq!(region, &c.region);
+///     assert_eq!(model, &dir.path().join(format!("{region}.yaml")));
+///     assert!(mech.is_file() && !model.exists()); // the fit writes the model
+/// }
+/// // the fibre CSV reads back as the digitization, one set per region
+/// let back = FibreSet::read_csv(&files.fibres, LengthUnit::Metre).unwrap();
+/// assert_eq!(back.len(), sets.len());
+/// assert!(back.iter().zip(&sets).all(|(b, s)| b.region == s.region && b.point_count() == s.point_count()));
+/// ```
 #[derive(Debug, Clone)]
 pub struct MakeFiles {
     /// The digitized fibre CSV (all compartments, one region each).
@@ -140,6 +186,26 @@ pub struct MakeFiles {
 ///
 /// # Failures
 /// [`SpecFileError::Io`] naming the file.
+///
+/// # Examples
+/// ```
+/// use myolattice::architecture::parametric::{ArchitectureKind, MuscleSpec};
+/// use myolattice::io::spec::write_make_inputs;
+/// use myolattice::mechanics::MechanicsConfig;
+/// let m = MuscleSpec::example(ArchitectureKind::Unipennate).build().unwrap();
+/// let dir = tempfile::tempdir().unwrap();
+/// let files = write_make_inputs(&dir.path().join("out"), &m, &m.digitised(), "u.yaml").unwrap();
+/// // architecture.json holds the closed-form truths
+/// let text = std::fs::read_to_string(&files.architecture).unwrap();
+/// let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+/// let v = m.volume().unwrap();
+/// assert!((json["volume_m3"].as_f64().unwrap() - v).abs() < 1e-15 * v);
+/// assert_eq!(json["compartments"][0]["region"], "unipennate");
+/// // the mechanics config reads back with the compartment's tendon edge
+/// let cfg = std::fs::read_to_string(&files.compartments[0].2).unwrap();
+/// let cfg = MechanicsConfig::from_yaml_str(&cfg, "mech.yaml").unwrap();
+/// assert_eq!(cfg.insertion.tendon_edge, m.compartments[0].attachments.tendon_edge);
+/// ```
 pub fn write_make_inputs(
     dir: &Path,
     muscle: &ParametricMuscle,
