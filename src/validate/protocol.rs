@@ -16,6 +16,21 @@ use crate::model::{Face, MuscleModel};
 use crate::spline::BSplineSolid;
 
 /// A protocol that could not be run to its end.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{InsertionMode, MechanicsConfig};
+/// use myolattice::validate::{parallel_block, ProtocolError, Run};
+/// // a time step over the mechanics' 10 ms limit: the muscle cannot be built
+/// let config = MechanicsConfig { dt: 0.02, ..MechanicsConfig::default() };
+/// let block = parallel_block(0.04, 0.02, 0.02);
+/// let e = Run::new("my sweep", &block, &config, InsertionMode::Isometric).unwrap_err();
+/// assert!(matches!(e, ProtocolError::Build { .. }));
+/// // the error names the protocol, its source the field at fault
+/// assert_eq!(e.to_string(), "my sweep: cannot build the muscle");
+/// let cause = std::error::Error::source(&e).unwrap().to_string();
+/// assert!(cause.contains("`dt`") && cause.contains("0.02"));
+/// ```
 #[derive(Debug, Error)]
 pub enum ProtocolError {
     /// The muscle could not be built for the protocol.
@@ -282,6 +297,26 @@ impl Default for Settle {
 
 /// A muscle being driven by a protocol: tracks the imposed length change and the largest
 /// volume error seen.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{InsertionMode, MechanicsConfig};
+/// use myolattice::validate::{parallel_block, Run};
+/// let block = parallel_block(0.04, 0.02, 0.02);
+/// let mut run = Run::new("stretch", &block, &MechanicsConfig::default(), InsertionMode::Prescribed).unwrap();
+/// let rest = run.sample();
+/// assert_eq!((run.steps, rest.offset, rest.time), (0, 0.0, 0.0));
+/// // a 1 mm stretch at 0.1 m/s: ceil(1 mm / (0.1 m/s · dt)) steps, ending at the target
+/// let dt = run.muscle().dt();
+/// run.ramp_to(1e-3, 0.1).unwrap();
+/// let n = (1e-3 / (0.1 * dt)).ceil() as u64;
+/// let s = run.sample();
+/// assert_eq!(run.steps, n);
+/// assert!((s.offset - 1e-3).abs() < 1e-15 && (s.time - n as f64 * dt).abs() < 1e-12);
+/// // the insertion is driven: the fibres are longer than at rest
+/// assert!(s.fibre_length > rest.fibre_length);
+/// assert!(run.max_volume_error >= s.volume_error.abs());
+/// ```
 #[derive(Debug)]
 pub struct Run {
     muscle: Muscle,
@@ -398,6 +433,23 @@ impl Run {
 }
 
 /// One length of an isometric force–length sweep.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::MechanicsConfig;
+/// use myolattice::validate::{force_length, parallel_block};
+/// # use myolattice::validate::Settle;
+/// // short holds keep the example quick
+/// let settle = Settle { min_time: 0.004, max_time: 0.008, window: 0.002, ..Settle::default() };
+/// let block = parallel_block(0.04, 0.02, 0.02);
+/// let points = force_length(&block, &MechanicsConfig::default(), &[0.0], &settle);
+/// let p = points[0].as_ref().unwrap();
+/// assert_eq!((p.offset, p.passive.offset, p.total.offset), (0.0, 0.0, 0.0));
+/// // the relaxed hold comes first, then the excited one, with more activation
+/// assert!(p.total.time > p.passive.time);
+/// assert!(p.total.activation > p.passive.activation);
+/// assert!(p.max_volume_error >= p.passive.volume_error.abs().max(p.total.volume_error.abs()));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LengthPoint {
     /// Muscle–tendon length change from rest (m).
@@ -417,6 +469,20 @@ pub struct LengthPoint {
 /// relaxed until the tension settles (passive), then fully excited and held until it settles
 /// again (total). Lengths run in parallel; each has its own result, so a length the mechanics
 /// cannot reach leaves the others.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::MechanicsConfig;
+/// use myolattice::validate::{force_length, parallel_block, Settle};
+/// // a time step over the mechanics' 10 ms limit: no muscle can be built
+/// let bad = MechanicsConfig { dt: 0.02, ..MechanicsConfig::default() };
+/// let block = parallel_block(0.04, 0.02, 0.02);
+/// // each length has its own result, named by its length change
+/// let r = force_length(&block, &bad, &[-1e-3, 2e-3], &Settle::default());
+/// let e: Vec<String> = r.iter().map(|p| p.as_ref().unwrap_err().to_string()).collect();
+/// assert_eq!(e, ["force-length at -1.0 mm: cannot build the muscle", "force-length at +2.0 mm: cannot build the muscle"]);
+/// ```
+/// See [`LengthPoint`] for a sweep that runs.
 pub fn force_length(
     model: &MuscleModel,
     config: &MechanicsConfig,
@@ -449,6 +515,27 @@ pub fn force_length(
 }
 
 /// One isokinetic contraction.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{InsertionMode, MechanicsConfig};
+/// use myolattice::validate::{force_velocity, parallel_block, MuscleSummary, PennationMeasure, Run};
+/// # use myolattice::validate::Settle;
+/// // short holds keep the example quick
+/// let settle = Settle { min_time: 0.004, max_time: 0.008, window: 0.002, ..Settle::default() };
+/// let block = parallel_block(0.04, 0.02, 0.02);
+/// let config = MechanicsConfig::default();
+/// let rest = Run::new("summary", &block, &config, InsertionMode::Isometric).unwrap();
+/// let s = MuscleSummary::of(rest.muscle(), PennationMeasure::Axis);
+/// // shortening at a quarter of v_max through ±0.5 mm about the rest length, and isometric
+/// let points = force_velocity(&block, &config, &s, &[-0.25, 0.0], 5e-4, &settle);
+/// let (short, iso) = (points[0].as_ref().unwrap(), points[1].as_ref().unwrap());
+/// let v = -0.25 * s.max_contraction_velocity * s.optimal_length;
+/// assert_eq!((short.norm_velocity, short.velocity), (-0.25, v));
+/// assert_eq!((iso.norm_velocity, iso.velocity), (0.0, 0.0));
+/// // the fibres of the driven block shorten with it
+/// assert!(short.fibre_velocity < 0.0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IsokineticPoint {
     /// Muscle–tendon velocity in v_max·L_opt (negative = shortening).
@@ -469,6 +556,21 @@ pub struct IsokineticPoint {
 /// to `span` (m) before the rest length on the side it comes from, fully excited and held until
 /// it settles, then moved at constant velocity `norm_velocity · v_max · L_opt` through the rest
 /// length, where the tension is read. Velocities run in parallel, each with its own result.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{MechanicsConfig, Muscle};
+/// use myolattice::validate::{force_velocity, parallel_block, MuscleSummary, PennationMeasure, Settle};
+/// // a time step over the mechanics' 10 ms limit: no muscle can be built
+/// let bad = MechanicsConfig { dt: 0.02, ..MechanicsConfig::default() };
+/// let block = parallel_block(0.04, 0.02, 0.02);
+/// let s = MuscleSummary::of(&Muscle::new(&block, &MechanicsConfig::default()).unwrap(), PennationMeasure::Axis);
+/// let r = force_velocity(&block, &bad, &s, &[-0.5, 0.25], 1e-3, &Settle::default());
+/// let e: Vec<String> = r.iter().map(|p| p.as_ref().unwrap_err().to_string()).collect();
+/// assert_eq!(e[0], "force-velocity at -0.50 v_max: cannot build the muscle");
+/// assert_eq!(e[1], "force-velocity at +0.25 v_max: cannot build the muscle");
+/// ```
+/// See [`IsokineticPoint`] for contractions that run.
 pub fn force_velocity(
     model: &MuscleModel,
     config: &MechanicsConfig,
@@ -534,6 +636,18 @@ pub fn force_velocity(
 ///
 /// # Failures
 /// [`ProtocolError`] when the muscle cannot be built or a step fails.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{InsertionMode, MechanicsConfig};
+/// use myolattice::validate::{excitation_step, parallel_block};
+/// // a time step over the mechanics' 10 ms limit: no muscle can be built
+/// let bad = MechanicsConfig { dt: 0.02, ..MechanicsConfig::default() };
+/// let block = parallel_block(0.04, 0.02, 0.02);
+/// let e = excitation_step("twitch", &block, &bad, InsertionMode::Isometric, 0.1).unwrap_err();
+/// assert_eq!(e.to_string(), "twitch: cannot build the muscle");
+/// ```
+/// See [`StepResponse`] for a step that runs.
 pub fn excitation_step(
     name: &str,
     model: &MuscleModel,
@@ -560,6 +674,27 @@ pub fn excitation_step(
 }
 
 /// What [`excitation_step`] measured.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{InsertionMode, MechanicsConfig};
+/// use myolattice::validate::{excitation_step, parallel_block, rise_time};
+/// let block = parallel_block(0.04, 0.02, 0.02);
+/// let config = MechanicsConfig::default();
+/// let r = excitation_step("step", &block, &config, InsertionMode::Isometric, 0.01).unwrap();
+/// // the rest sample, then one per step
+/// let n = (0.01 / config.dt).round() as usize;
+/// assert_eq!((r.samples.len(), r.dt), (n + 1, config.dt));
+/// assert_eq!(r.first().time, 0.0);
+/// assert!((r.last().time - n as f64 * config.dt).abs() < 1e-12);
+/// assert!(r.last().activation > r.first().activation);
+/// // the block's thickness from origin to insertion face is its 40 mm length
+/// assert!((r.rest_thickness.unwrap() - 0.04).abs() < 1e-12);
+/// // the rise time is rise_time's over the samples
+/// let t: Vec<f64> = r.samples.iter().map(|s| s.time).collect();
+/// let f: Vec<f64> = r.samples.iter().map(|s| s.tension).collect();
+/// assert_eq!(r.rise_time(), rise_time(&t, &f, 0.1, 0.9));
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepResponse {
     /// One sample per step, the rest state first.
@@ -595,6 +730,22 @@ impl StepResponse {
 }
 
 /// One level of an isometric activation staircase.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::MechanicsConfig;
+/// use myolattice::validate::{parallel_block, staircase};
+/// # use myolattice::validate::Settle;
+/// // short holds keep the example quick
+/// let settle = Settle { min_time: 0.004, max_time: 0.008, window: 0.002, ..Settle::default() };
+/// let block = parallel_block(0.04, 0.02, 0.02);
+/// let (points, max_volume_error) =
+///     staircase(&block, &MechanicsConfig::default(), &[0.2, 1.0], &settle).unwrap();
+/// assert_eq!(points.iter().map(|p| p.excitation).collect::<Vec<_>>(), [0.2, 1.0]);
+/// // more excitation, more activation; the worst volume error covers every sample
+/// assert!(points[1].sample.activation > points[0].sample.activation);
+/// assert!(points.iter().all(|p| p.sample.volume_error.abs() <= max_volume_error));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StaircasePoint {
     /// Excitation held.
@@ -610,6 +761,18 @@ pub struct StaircasePoint {
 ///
 /// # Failures
 /// [`ProtocolError`] when the muscle cannot be built or a step fails.
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::MechanicsConfig;
+/// use myolattice::validate::{parallel_block, staircase, Settle};
+/// // a time step over the mechanics' 10 ms limit: no muscle can be built
+/// let bad = MechanicsConfig { dt: 0.02, ..MechanicsConfig::default() };
+/// let block = parallel_block(0.04, 0.02, 0.02);
+/// let e = staircase(&block, &bad, &[0.5, 1.0], &Settle::default()).unwrap_err();
+/// assert_eq!(e.to_string(), "activation staircase: cannot build the muscle");
+/// ```
+/// See [`StaircasePoint`] for a staircase that runs.
 pub fn staircase(
     model: &MuscleModel,
     config: &MechanicsConfig,

@@ -31,6 +31,22 @@ pub const CASE_SOLEUS_TENDON: &str = "soleus_tendon";
 pub const ACHILLES_STIFFNESS: f64 = 430e3;
 
 /// What to run.
+///
+/// # Examples
+/// ```
+/// use myolattice::validate::{Options, ACHILLES_STIFFNESS};
+/// let o = Options::default();
+/// assert_eq!(o.tendon_stiffness, ACHILLES_STIFFNESS);
+/// // the convergence check's time step is finer than the protocols'
+/// assert!(o.fine_dt < o.config.dt);
+/// // the block is 40 mm long along its fibres
+/// let axis = o.block.solid.eval(1.0, 0.5, 0.5) - o.block.solid.eval(0.0, 0.5, 0.5);
+/// assert!((axis.norm() - 0.04).abs() < 1e-12);
+/// // the soleus sweep runs from −10 mm to +20 mm in 2.5 mm steps; the staircase rises to 1
+/// assert_eq!(o.soleus_offsets.len(), 13);
+/// assert!((o.soleus_offsets[12] - 0.02).abs() < 1e-12);
+/// assert!(o.staircase.windows(2).all(|w| w[0] < w[1]) && o.staircase.last() == Some(&1.0));
+/// ```
 #[derive(Debug, Clone)]
 pub struct Options {
     /// Base mechanics configuration (its insertion mode is set per protocol).
@@ -76,6 +92,30 @@ impl Default for Options {
 }
 
 /// Everything measured on myolattice.
+///
+/// # Examples
+/// ```
+/// use myolattice::validate::{measure, summarise, Options, Settle};
+/// // a quick run: the block stands in for the soleus, one point per protocol, short holds
+/// let mut o = Options::default();
+/// o.soleus = o.block.clone();
+/// o.block_lengths = vec![1.0];
+/// o.block_velocities = vec![-1.0];
+/// o.soleus_offsets = vec![0.0];
+/// o.staircase = vec![1.0];
+/// o.rise_duration = 0.002;
+/// o.fine_dt = 5e-4;
+/// o.settle = Settle { min_time: 0.002, max_time: 0.004, window: 0.001, ramp_speed: 1.0, ..Settle::default() };
+/// let (block, soleus) = summarise(&o).unwrap();
+/// let m = measure(&o, block, soleus);
+/// assert_eq!((m.block_fl.len(), m.block_fv.len(), m.soleus_fl.len()), (1, 1, 1));
+/// assert_eq!((m.dt, m.fine_dt, m.settle_max_time), (o.config.dt, 5e-4, 0.004));
+/// // the steps hold the rest sample and one per step of their time step
+/// let steps = |dt: f64| (o.rise_duration / dt).round() as usize + 1;
+/// assert_eq!(m.rise_rigid.as_ref().unwrap().samples.len(), steps(o.config.dt));
+/// assert_eq!(m.rise_rigid_fine.as_ref().unwrap().samples.len(), steps(5e-4));
+/// assert_eq!(m.staircase.as_ref().unwrap().0[0].excitation, 1.0);
+/// ```
 #[derive(Debug)]
 pub struct Measurements {
     /// The block at rest.
@@ -160,6 +200,21 @@ pub fn block_config(base: &MechanicsConfig, model: &MuscleModel) -> (MechanicsCo
 ///
 /// # Failures
 /// [`ProtocolError::Build`] when a muscle cannot be built.
+///
+/// # Examples
+/// ```
+/// use myolattice::validate::{summarise, Options};
+/// // the block twice, to keep the example quick
+/// let mut o = Options::default();
+/// o.soleus = o.block.clone();
+/// let (block, soleus) = summarise(&o).unwrap();
+/// // 40 mm parallel fibres: L_opt is the block's length and the axis pennation zero
+/// assert!((block.optimal_length - 0.04).abs() < 1e-9 && block.pennation.abs() < 1e-9);
+/// // the lumped fibre sits at L_opt at the rest length
+/// let fibre = block.rest_length - block.tendon_slack_length;
+/// assert!((fibre - block.optimal_length * block.pennation.cos()).abs() < 1e-12);
+/// assert_eq!(soleus.max_isometric_force, block.max_isometric_force);
+/// ```
 pub fn summarise(opts: &Options) -> Result<(MuscleSummary, MuscleSummary), ProtocolError> {
     let block = Run::new(
         "block summary",
@@ -211,6 +266,24 @@ fn soleus_lengths(opts: &Options, s: &MuscleSummary) -> Vec<f64> {
 /// The OpenSim request: the block (isometric and isokinetic, rigid tendon), the soleus with a
 /// rigid tendon (isometric sweep and excitation step) and with the tendon of
 /// `opts.tendon_stiffness` (isometric at rest and excitation step).
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{MechanicsConfig, Muscle};
+/// use myolattice::validate::*;
+/// let o = Options::default();
+/// let m = Muscle::new(&o.block, &MechanicsConfig::default()).unwrap();
+/// let b = MuscleSummary::of(&m, PennationMeasure::Axis);
+/// // the block's summary stands in for the soleus too
+/// let r = opensim_request(&o, &b, &b);
+/// let names: Vec<&str> = r.cases.iter().map(|c| c.name.as_str()).collect();
+/// assert_eq!(names, [CASE_BLOCK, CASE_SOLEUS_RIGID, CASE_SOLEUS_TENDON]);
+/// // the block sweep is sorted, without repeats, and passes through the rest length
+/// let l = &r.cases[0].isometric.as_ref().unwrap().lengths;
+/// assert!(l.windows(2).all(|w| w[0] < w[1]));
+/// assert!(l.iter().any(|x| (x - b.rest_length).abs() < 1e-12));
+/// assert!(r.cases[2].isokinetic.is_none() && r.cases[2].step.is_some());
+/// ```
 pub fn opensim_request(
     opts: &Options,
     block: &MuscleSummary,
@@ -276,6 +349,8 @@ pub fn opensim_request(
 }
 
 /// Runs every myolattice protocol (in parallel where independent).
+///
+/// The example of [`Measurements`] runs a quick one.
 pub fn measure(opts: &Options, block: MuscleSummary, soleus: MuscleSummary) -> Measurements {
     let cfg = &opts.config;
     let (bcfg, block_whole_face) = block_config(cfg, &opts.block);

@@ -132,6 +132,58 @@ pub const MOMENT_ARM_STEP: f64 = 1e-6;
 
 /// An error reading a `.osim` file or importing a muscle; each names the file, the element
 /// (with its line) and the field.
+///
+/// # Examples
+/// ```
+/// use myolattice::io::osim::{OsimError, OsimModel, WrapPolicy};
+/// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+/// #   <Ground name="ground"/>
+/// #   <BodySet><objects><Body name="shank"></Body></objects></BodySet>
+/// #   <JointSet><objects><PinJoint name="ankle">
+/// #     <socket_parent_frame>/ground</socket_parent_frame>
+/// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+/// #     <coordinates><Coordinate name="ankle_angle"><range>-1 1</range></Coordinate></coordinates>
+/// #   </PinJoint></objects></JointSet>
+/// #   <ForceSet><objects>
+/// #     <Thelen2003Muscle name="soleus">
+/// #       <max_isometric_force>3000</max_isometric_force>
+/// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+/// #       <tendon_slack_length>0.25</tendon_slack_length>
+/// #       <GeometryPath><PathPointSet><objects>
+/// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+/// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+/// #       </objects></PathPointSet>
+/// #       </GeometryPath>
+/// #     </Thelen2003Muscle>
+/// #     <Thelen2003Muscle name="bad">
+/// #       <max_isometric_force>-5</max_isometric_force>
+/// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+/// #       <tendon_slack_length>0.25</tendon_slack_length>
+/// #       <GeometryPath><PathPointSet><objects>
+/// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+/// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+/// #       </objects></PathPointSet>
+/// #       </GeometryPath>
+/// #     </Thelen2003Muscle>
+/// #   </objects></ForceSet>
+/// # </Model></OpenSimDocument>"#;
+/// let model = OsimModel::parse(xml, "leg.osim").unwrap();
+/// // a muscle that is not there: the error lists those that are
+/// let e = model.muscle("tib_ant", WrapPolicy::Refuse).unwrap_err();
+/// assert!(matches!(&e, OsimError::MissingMuscle { available, .. } if available == "soleus, bad"));
+/// assert!(e.to_string().starts_with("leg.osim: ") && e.to_string().contains("tib_ant"));
+/// // an absurd value does not fail the model, only its muscle, naming the muscle and field
+/// match model.muscle("bad", WrapPolicy::Refuse).unwrap_err() {
+///     OsimError::BadField { file, element, field, problem } => {
+///         assert_eq!((file.as_str(), field.as_str()), ("leg.osim", "max_isometric_force"));
+///         assert!(element.contains("'bad'") && problem.contains("-5"));
+///     }
+///     other => panic!("{other}"),
+/// }
+/// // text that is not XML
+/// let e = OsimModel::parse("<OpenSimDocument", "cut.osim").unwrap_err();
+/// assert!(matches!(e, OsimError::Xml { ref file, .. } if file == "cut.osim"));
+/// ```
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum OsimError {
@@ -239,6 +291,50 @@ pub enum WrapPolicy {
 }
 
 /// How a path point moves with the coordinates.
+///
+/// # Examples
+/// ```
+/// use myolattice::io::osim::{OsimModel, PathPointKind, WrapPolicy};
+/// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+/// #   <Ground name="ground"/>
+/// #   <BodySet><objects><Body name="shank"></Body></objects></BodySet>
+/// #   <JointSet><objects><PinJoint name="ankle">
+/// #     <socket_parent_frame>/ground</socket_parent_frame>
+/// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+/// #     <coordinates><Coordinate name="ankle_angle"><range>-1 1</range></Coordinate></coordinates>
+/// #   </PinJoint></objects></JointSet>
+/// #   <ForceSet><objects>
+/// #     <Thelen2003Muscle name="m">
+/// #       <max_isometric_force>3000</max_isometric_force>
+/// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+/// #       <tendon_slack_length>0.25</tendon_slack_length>
+/// #       <GeometryPath><PathPointSet><objects>
+/// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+/// #         <ConditionalPathPoint name="via"><socket_parent_frame>/ground</socket_parent_frame><location>0.1 -0.1 0</location>
+/// #           <socket_coordinate>/jointset/ankle/ankle_angle</socket_coordinate><range>0.5 1</range></ConditionalPathPoint>
+/// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+/// #       </objects></PathPointSet>
+/// #       </GeometryPath>
+/// #     </Thelen2003Muscle>
+/// #   </objects></ForceSet>
+/// # </Model></OpenSimDocument>"#;
+/// let model = OsimModel::parse(xml, "via.osim").unwrap();
+/// let m = model.muscle("m", WrapPolicy::Refuse).unwrap();
+/// assert_eq!(m.path[0].kind, PathPointKind::Fixed);
+/// assert_eq!(
+///     m.path[1].kind,
+///     PathPointKind::Conditional { coordinate: "ankle_angle".into(), range: [0.5, 1.0] }
+/// );
+/// // the via point is part of the path only while the angle is within its range
+/// let dist = |a: [f64; 3], b: [f64; 3]| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt();
+/// for (q, active) in [(0.0, 2), (0.7, 3)] {
+///     let pts = model.point_positions(&m, &[("ankle_angle", q)]).unwrap();
+///     assert_eq!(pts.len(), active);
+///     let along: f64 = pts.windows(2).map(|w| dist(w[0].1, w[1].1)).sum();
+///     let l = model.path_length(&m, &[("ankle_angle", q)]).unwrap();
+///     assert!((l - along).abs() < 1e-12);
+/// }
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub enum PathPointKind {
     /// `PathPoint`: fixed in its frame.
@@ -258,6 +354,43 @@ pub enum PathPointKind {
 }
 
 /// One point of a muscle's path.
+///
+/// # Examples
+/// ```
+/// use myolattice::io::osim::{OsimModel, WrapPolicy};
+/// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+/// #   <Ground name="ground"/>
+/// #   <BodySet><objects><Body name="shank"></Body></objects></BodySet>
+/// #   <JointSet><objects><PinJoint name="ankle">
+/// #     <socket_parent_frame>/ground</socket_parent_frame>
+/// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+/// #     <coordinates><Coordinate name="ankle_angle"><range>-1 1</range></Coordinate></coordinates>
+/// #   </PinJoint></objects></JointSet>
+/// #   <ForceSet><objects>
+/// #     <Thelen2003Muscle name="m">
+/// #       <max_isometric_force>3000</max_isometric_force>
+/// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+/// #       <tendon_slack_length>0.25</tendon_slack_length>
+/// #       <GeometryPath><PathPointSet><objects>
+/// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+/// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+/// #       </objects></PathPointSet>
+/// #       </GeometryPath>
+/// #     </Thelen2003Muscle>
+/// #   </objects></ForceSet>
+/// # </Model></OpenSimDocument>"#;
+/// let model = OsimModel::parse(xml, "pin.osim").unwrap();
+/// let m = model.muscle("m", WrapPolicy::Refuse).unwrap();
+/// let (o, i) = (&m.path[0], &m.path[1]);
+/// assert_eq!((o.frame.as_str(), i.frame.as_str()), ("/ground", "/bodyset/shank"));
+/// assert_eq!((o.location, i.location), ([0.05, 0.0, 0.0], [0.0, -0.3, 0.0]));
+/// // the pin turns the shank's frame about z: at q the insertion is at (b sin q, −b cos q, 0)
+/// let q = 0.5f64;
+/// let pts = model.point_positions(&m, &[("ankle_angle", q)]).unwrap();
+/// assert_eq!(pts[0], ("origin".to_string(), o.location));
+/// let p = pts[1].1;
+/// assert!((p[0] - 0.3 * q.sin()).abs() < 1e-12 && (p[1] + 0.3 * q.cos()).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct OsimPathPoint {
     /// The point's name.
@@ -271,6 +404,48 @@ pub struct OsimPathPoint {
 }
 
 /// A wrapping surface on a muscle's path (`PathWrap`), not evaluated by this reader.
+///
+/// # Examples
+/// ```
+/// use myolattice::io::osim::{OsimModel, OsimPathWrap, WrapPolicy};
+/// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+/// #   <Ground name="ground"/>
+/// #   <BodySet><objects><Body name="shank"><WrapObjectSet><objects><WrapCylinder name="cyl"><radius>0.02</radius><length>0.1</length></WrapCylinder></objects></WrapObjectSet></Body></objects></BodySet>
+/// #   <JointSet><objects><PinJoint name="ankle">
+/// #     <socket_parent_frame>/ground</socket_parent_frame>
+/// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+/// #     <coordinates><Coordinate name="ankle_angle"><range>-1 1</range></Coordinate></coordinates>
+/// #   </PinJoint></objects></JointSet>
+/// #   <ForceSet><objects>
+/// #     <Thelen2003Muscle name="m">
+/// #       <max_isometric_force>3000</max_isometric_force>
+/// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+/// #       <tendon_slack_length>0.25</tendon_slack_length>
+/// #       <GeometryPath><PathPointSet><objects>
+/// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+/// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+/// #       </objects></PathPointSet>
+/// #       <PathWrapSet><objects><PathWrap name="over_cyl"><wrap_object>cyl</wrap_object></PathWrap></objects></PathWrapSet>
+/// #       </GeometryPath>
+/// #     </Thelen2003Muscle>
+/// #   </objects></ForceSet>
+/// # </Model></OpenSimDocument>"#;
+/// let model = OsimModel::parse(xml, "wrap.osim").unwrap();
+/// // refused by default, naming the PathWrap and its surface
+/// let e = model.muscle("m", WrapPolicy::Refuse).unwrap_err().to_string();
+/// assert!(e.contains("over_cyl") && e.contains("WrapCylinder on /bodyset/shank"));
+/// // let through on request: the wrap is listed and the warnings say it was ignored
+/// let m = model.muscle("m", WrapPolicy::Ignore).unwrap();
+/// assert_eq!(m.wrapping, vec![OsimPathWrap {
+///     name: "over_cyl".into(),
+///     wrap_object: "cyl".into(),
+///     surface: Some("WrapCylinder on /bodyset/shank".into()),
+/// }]);
+/// assert!(m.warnings.iter().any(|w| w.contains("over_cyl") && w.contains("ignored")));
+/// // and the path runs straight: at q = 0 the points are 0.05 m and 0.3 m apart in x and y
+/// let l = model.path_length(&m, &[]).unwrap();
+/// assert!((l - 0.05f64.hypot(0.3)).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct OsimPathWrap {
     /// The `PathWrap`'s name.
@@ -282,6 +457,46 @@ pub struct OsimPathWrap {
 }
 
 /// A coordinate a muscle's path spans.
+///
+/// # Examples
+/// ```
+/// use myolattice::io::osim::{OsimModel, SpannedCoordinate, WrapPolicy};
+/// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+/// #   <Ground name="ground"/>
+/// #   <BodySet><objects><Body name="shank"></Body></objects></BodySet>
+/// #   <JointSet><objects><PinJoint name="ankle">
+/// #     <socket_parent_frame>/ground</socket_parent_frame>
+/// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+/// #     <coordinates><Coordinate name="ankle_angle"><default_value>0.2</default_value><range>-0.5 0.5</range><clamped>true</clamped></Coordinate></coordinates>
+/// #   </PinJoint></objects></JointSet>
+/// #   <ForceSet><objects>
+/// #     <Thelen2003Muscle name="m">
+/// #       <max_isometric_force>3000</max_isometric_force>
+/// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+/// #       <tendon_slack_length>0.25</tendon_slack_length>
+/// #       <GeometryPath><PathPointSet><objects>
+/// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+/// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+/// #       </objects></PathPointSet>
+/// #       </GeometryPath>
+/// #     </Thelen2003Muscle>
+/// #   </objects></ForceSet>
+/// # </Model></OpenSimDocument>"#;
+/// let model = OsimModel::parse(xml, "pin.osim").unwrap();
+/// let m = model.muscle("m", WrapPolicy::Refuse).unwrap();
+/// assert_eq!(m.coordinates, vec![SpannedCoordinate {
+///     name: "ankle_angle".into(),
+///     joint: "ankle".into(),
+///     range: [-0.5, 0.5],
+///     default: 0.2,
+///     locked: false,
+///     clamped: true,
+/// }]);
+/// // a coordinate not given is at its default: L² = a² + b² − 2ab sin q at q = 0.2
+/// let (a, b, q) = (0.05f64, 0.3f64, 0.2f64);
+/// let l = model.path_length(&m, &[]).unwrap();
+/// assert!((l - (a * a + b * b - 2.0 * a * b * q.sin()).sqrt()).abs() < 1e-12);
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpannedCoordinate {
     /// The coordinate's name.
@@ -338,6 +553,46 @@ pub struct OsimMuscle {
 }
 
 /// One sample of a path over a coordinate.
+///
+/// # Examples
+/// ```
+/// use myolattice::io::osim::{OsimModel, WrapPolicy};
+/// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+/// #   <Ground name="ground"/>
+/// #   <BodySet><objects><Body name="shank"></Body></objects></BodySet>
+/// #   <JointSet><objects><PinJoint name="ankle">
+/// #     <socket_parent_frame>/ground</socket_parent_frame>
+/// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+/// #     <coordinates><Coordinate name="ankle_angle"><range>-1 1</range></Coordinate></coordinates>
+/// #   </PinJoint></objects></JointSet>
+/// #   <ForceSet><objects>
+/// #     <Thelen2003Muscle name="m">
+/// #       <max_isometric_force>3000</max_isometric_force>
+/// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+/// #       <tendon_slack_length>0.25</tendon_slack_length>
+/// #       <GeometryPath><PathPointSet><objects>
+/// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+/// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+/// #       </objects></PathPointSet>
+/// #       </GeometryPath>
+/// #     </Thelen2003Muscle>
+/// #   </objects></ForceSet>
+/// # </Model></OpenSimDocument>"#;
+/// let model = OsimModel::parse(xml, "pin.osim").unwrap();
+/// let m = model.muscle("m", WrapPolicy::Refuse).unwrap();
+/// // A pin joint about z at the ground origin: the origin is fixed in ground at (a, 0, 0), the
+/// // insertion fixed on the shank at (0, −b, 0), so at angle q it is at (b sin q, −b cos q, 0),
+/// // L² = a² + b² − 2ab sin q and r = −dL/dq = ab cos q / L.
+/// let (a, b) = (0.05f64, 0.3f64);
+/// let s = model.sample(&m, "ankle_angle", 5).unwrap();
+/// // five samples spread over the range [−1, 1], ends included
+/// assert_eq!(s.iter().map(|p| p.q).collect::<Vec<_>>(), [-1.0, -0.5, 0.0, 0.5, 1.0]);
+/// for p in &s {
+///     let l = (a * a + b * b - 2.0 * a * b * p.q.sin()).sqrt();
+///     assert!((p.length - l).abs() < 1e-12);
+///     assert!((p.moment_arm - a * b * p.q.cos() / l).abs() < 1e-8);
+/// }
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PathSample {
     /// The coordinate's value.
@@ -349,6 +604,54 @@ pub struct PathSample {
 }
 
 /// A parsed OpenSim model: kinematics and muscles.
+///
+/// # Examples
+/// ```
+/// use myolattice::io::osim::{OsimModel, WrapPolicy};
+/// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+/// #   <Ground name="ground"/>
+/// #   <BodySet><objects><Body name="shank"></Body></objects></BodySet>
+/// #   <JointSet><objects><PinJoint name="ankle">
+/// #     <socket_parent_frame>/ground</socket_parent_frame>
+/// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+/// #     <coordinates><Coordinate name="ankle_angle"><range>-1 1</range></Coordinate></coordinates>
+/// #   </PinJoint></objects></JointSet>
+/// #   <ForceSet><objects>
+/// #     <Thelen2003Muscle name="soleus">
+/// #       <max_isometric_force>3000</max_isometric_force>
+/// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+/// #       <tendon_slack_length>0.25</tendon_slack_length>
+/// #       <GeometryPath><PathPointSet><objects>
+/// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+/// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+/// #       </objects></PathPointSet>
+/// #       </GeometryPath>
+/// #     </Thelen2003Muscle>
+/// #     <Thelen2003Muscle name="gastroc">
+/// #       <max_isometric_force>3000</max_isometric_force>
+/// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+/// #       <tendon_slack_length>0.25</tendon_slack_length>
+/// #       <GeometryPath><PathPointSet><objects>
+/// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+/// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+/// #       </objects></PathPointSet>
+/// #       </GeometryPath>
+/// #     </Thelen2003Muscle>
+/// #   </objects></ForceSet>
+/// # </Model></OpenSimDocument>"#;
+/// let model = OsimModel::parse(xml, "pin.osim").unwrap();
+/// assert_eq!((model.name(), model.file()), ("ankle", "pin.osim"));
+/// assert_eq!(model.muscle_names(), ["soleus", "gastroc"]);
+/// let m = model.muscle("soleus", WrapPolicy::Refuse).unwrap();
+/// // A pin joint about z at the ground origin: the origin is fixed in ground at (a, 0, 0), the
+/// // insertion fixed on the shank at (0, −b, 0), so at angle q it is at (b sin q, −b cos q, 0),
+/// // L² = a² + b² − 2ab sin q and r = −dL/dq = ab cos q / L.
+/// let (a, b, q) = (0.05f64, 0.3f64, -0.4f64);
+/// let l = model.path_length(&m, &[("ankle_angle", q)]).unwrap();
+/// assert!((l - (a * a + b * b - 2.0 * a * b * q.sin()).sqrt()).abs() < 1e-12);
+/// let r = model.moment_arm(&m, "ankle_angle", &[("ankle_angle", q)]).unwrap();
+/// assert!((r - a * b * q.cos() / l).abs() < 1e-8);
+/// ```
 #[derive(Debug)]
 pub struct OsimModel {
     file: String,
@@ -1011,6 +1314,40 @@ impl OsimModel {
     /// error (missing or absurd field, unsupported path element, a joint its path crosses
     /// that is not evaluated), or [`OsimError::Unsupported`] for a `PathWrap` under
     /// [`WrapPolicy::Refuse`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::io::osim::{OsimModel, WrapPolicy};
+    /// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+    /// #   <Ground name="ground"/>
+    /// #   <BodySet><objects><Body name="shank"></Body></objects></BodySet>
+    /// #   <JointSet><objects><PinJoint name="ankle">
+    /// #     <socket_parent_frame>/ground</socket_parent_frame>
+    /// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+    /// #     <coordinates><Coordinate name="ankle_angle"><range>-1 1</range></Coordinate></coordinates>
+    /// #   </PinJoint></objects></JointSet>
+    /// #   <ForceSet><objects>
+    /// #     <Thelen2003Muscle name="m">
+    /// #       <max_isometric_force>3000</max_isometric_force>
+    /// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+    /// #       <tendon_slack_length>0.25</tendon_slack_length>
+    /// #       <GeometryPath><PathPointSet><objects>
+    /// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+    /// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+    /// #       </objects></PathPointSet>
+    /// #       </GeometryPath>
+    /// #     </Thelen2003Muscle>
+    /// #   </objects></ForceSet>
+    /// # </Model></OpenSimDocument>"#;
+    /// let model = OsimModel::parse(xml, "pin.osim").unwrap();
+    /// let m = model.muscle("m", WrapPolicy::Refuse).unwrap();
+    /// // a Thelen2003Muscle without <FmaxTendonStrain> takes OpenSim's default
+    /// use myolattice::io::osim::THELEN_DEFAULT_TENDON_STRAIN;
+    /// assert_eq!((m.kind.as_str(), m.max_isometric_force), ("Thelen2003Muscle", 3000.0));
+    /// assert_eq!(m.tendon_strain_at_one_norm_force, THELEN_DEFAULT_TENDON_STRAIN);
+    /// let e = model.muscle("soleus", WrapPolicy::Refuse).unwrap_err().to_string();
+    /// assert!(e.contains("'soleus'") && e.contains("available: m"));
+    /// ```
     pub fn muscle(&self, name: &str, wrap: WrapPolicy) -> Result<OsimMuscle, OsimError> {
         let Some((_, m)) = self.muscles.iter().find(|(n, _)| n == name) else {
             return Err(OsimError::MissingMuscle {
@@ -1111,6 +1448,40 @@ impl OsimModel {
     ///
     /// # Failures
     /// An unknown coordinate name, or a frame or joint the path cannot be evaluated through.
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::io::osim::{OsimModel, WrapPolicy};
+    /// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+    /// #   <Ground name="ground"/>
+    /// #   <BodySet><objects><Body name="shank"></Body></objects></BodySet>
+    /// #   <JointSet><objects><PinJoint name="ankle">
+    /// #     <socket_parent_frame>/ground</socket_parent_frame>
+    /// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+    /// #     <coordinates><Coordinate name="ankle_angle"><range>-1 1</range></Coordinate></coordinates>
+    /// #   </PinJoint></objects></JointSet>
+    /// #   <ForceSet><objects>
+    /// #     <Thelen2003Muscle name="m">
+    /// #       <max_isometric_force>3000</max_isometric_force>
+    /// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+    /// #       <tendon_slack_length>0.25</tendon_slack_length>
+    /// #       <GeometryPath><PathPointSet><objects>
+    /// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+    /// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+    /// #       </objects></PathPointSet>
+    /// #       </GeometryPath>
+    /// #     </Thelen2003Muscle>
+    /// #   </objects></ForceSet>
+    /// # </Model></OpenSimDocument>"#;
+    /// let model = OsimModel::parse(xml, "pin.osim").unwrap();
+    /// let m = model.muscle("m", WrapPolicy::Refuse).unwrap();
+    /// // the pin turns the shank about z: the insertion mirrors in x between q and −q
+    /// let at = |q: f64| model.point_positions(&m, &[("ankle_angle", q)]).unwrap();
+    /// let (p, n) = (at(0.3), at(-0.3));
+    /// assert_eq!((p[0].0.as_str(), p[1].0.as_str()), ("origin", "insertion"));
+    /// assert_eq!(p[0].1, n[0].1);
+    /// assert!((p[1].1[0] + n[1].1[0]).abs() < 1e-15 && (p[1].1[1] - n[1].1[1]).abs() < 1e-15);
+    /// ```
     pub fn point_positions(
         &self,
         m: &OsimMuscle,
@@ -1181,6 +1552,45 @@ impl OsimModel {
     ///
     /// # Failures
     /// As [`OsimModel::point_positions`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::io::osim::{OsimModel, WrapPolicy};
+    /// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+    /// #   <Ground name="ground"/>
+    /// #   <BodySet><objects><Body name="shank"></Body></objects></BodySet>
+    /// #   <JointSet><objects><PinJoint name="ankle">
+    /// #     <socket_parent_frame>/ground</socket_parent_frame>
+    /// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+    /// #     <coordinates><Coordinate name="ankle_angle"><range>-1 1</range></Coordinate></coordinates>
+    /// #   </PinJoint></objects></JointSet>
+    /// #   <ForceSet><objects>
+    /// #     <Thelen2003Muscle name="m">
+    /// #       <max_isometric_force>3000</max_isometric_force>
+    /// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+    /// #       <tendon_slack_length>0.25</tendon_slack_length>
+    /// #       <GeometryPath><PathPointSet><objects>
+    /// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+    /// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+    /// #       </objects></PathPointSet>
+    /// #       </GeometryPath>
+    /// #     </Thelen2003Muscle>
+    /// #   </objects></ForceSet>
+    /// # </Model></OpenSimDocument>"#;
+    /// let model = OsimModel::parse(xml, "pin.osim").unwrap();
+    /// let m = model.muscle("m", WrapPolicy::Refuse).unwrap();
+    /// // A pin joint about z at the ground origin: the origin is fixed in ground at (a, 0, 0), the
+    /// // insertion fixed on the shank at (0, −b, 0), so at angle q it is at (b sin q, −b cos q, 0),
+    /// // L² = a² + b² − 2ab sin q and r = −dL/dq = ab cos q / L.
+    /// let (a, b) = (0.05f64, 0.3f64);
+    /// for q in [-0.8f64, 0.0, 0.6] {
+    ///     let l = model.path_length(&m, &[("ankle_angle", q)]).unwrap();
+    ///     assert!((l - (a * a + b * b - 2.0 * a * b * q.sin()).sqrt()).abs() < 1e-12);
+    /// }
+    /// // a coordinate that is not in the model
+    /// let e = model.path_length(&m, &[("knee_angle", 0.0)]).unwrap_err().to_string();
+    /// assert!(e.contains("knee_angle"));
+    /// ```
     pub fn path_length(&self, m: &OsimMuscle, values: &[(&str, f64)]) -> Result<f64, OsimError> {
         let q = self.q(values)?;
         self.length_at(m, &q)
@@ -1191,6 +1601,41 @@ impl OsimModel {
     ///
     /// # Failures
     /// As [`OsimModel::point_positions`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::io::osim::{OsimModel, WrapPolicy};
+    /// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+    /// #   <Ground name="ground"/>
+    /// #   <BodySet><objects><Body name="shank"></Body></objects></BodySet>
+    /// #   <JointSet><objects><PinJoint name="ankle">
+    /// #     <socket_parent_frame>/ground</socket_parent_frame>
+    /// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+    /// #     <coordinates><Coordinate name="ankle_angle"><range>-1 1</range></Coordinate></coordinates>
+    /// #   </PinJoint></objects></JointSet>
+    /// #   <ForceSet><objects>
+    /// #     <Thelen2003Muscle name="m">
+    /// #       <max_isometric_force>3000</max_isometric_force>
+    /// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+    /// #       <tendon_slack_length>0.25</tendon_slack_length>
+    /// #       <GeometryPath><PathPointSet><objects>
+    /// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+    /// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+    /// #       </objects></PathPointSet>
+    /// #       </GeometryPath>
+    /// #     </Thelen2003Muscle>
+    /// #   </objects></ForceSet>
+    /// # </Model></OpenSimDocument>"#;
+    /// let model = OsimModel::parse(xml, "pin.osim").unwrap();
+    /// let m = model.muscle("m", WrapPolicy::Refuse).unwrap();
+    /// // A pin joint about z at the ground origin: the origin is fixed in ground at (a, 0, 0), the
+    /// // insertion fixed on the shank at (0, −b, 0), so at angle q it is at (b sin q, −b cos q, 0),
+    /// // L² = a² + b² − 2ab sin q and r = −dL/dq = ab cos q / L.
+    /// let (a, b, q) = (0.05f64, 0.3f64, 0.7f64);
+    /// let l = (a * a + b * b - 2.0 * a * b * q.sin()).sqrt();
+    /// let r = model.moment_arm(&m, "ankle_angle", &[("ankle_angle", q)]).unwrap();
+    /// assert!((r - a * b * q.cos() / l).abs() < 1e-8);
+    /// ```
     pub fn moment_arm(
         &self,
         m: &OsimMuscle,
@@ -1214,6 +1659,42 @@ impl OsimModel {
     ///
     /// # Failures
     /// As [`OsimModel::point_positions`].
+    ///
+    /// # Examples
+    /// ```
+    /// use myolattice::io::osim::{OsimModel, WrapPolicy};
+    /// # let xml = r#"<OpenSimDocument Version="40000"><Model name="ankle">
+    /// #   <Ground name="ground"/>
+    /// #   <BodySet><objects><Body name="shank"></Body></objects></BodySet>
+    /// #   <JointSet><objects><PinJoint name="ankle">
+    /// #     <socket_parent_frame>/ground</socket_parent_frame>
+    /// #     <socket_child_frame>/bodyset/shank</socket_child_frame>
+    /// #     <coordinates><Coordinate name="ankle_angle"><range>-1 1</range></Coordinate></coordinates>
+    /// #   </PinJoint></objects></JointSet>
+    /// #   <ForceSet><objects>
+    /// #     <Thelen2003Muscle name="m">
+    /// #       <max_isometric_force>3000</max_isometric_force>
+    /// #       <optimal_fiber_length>0.05</optimal_fiber_length>
+    /// #       <tendon_slack_length>0.25</tendon_slack_length>
+    /// #       <GeometryPath><PathPointSet><objects>
+    /// #         <PathPoint name="origin"><socket_parent_frame>/ground</socket_parent_frame><location>0.05 0 0</location></PathPoint>
+    /// #         <PathPoint name="insertion"><socket_parent_frame>/bodyset/shank</socket_parent_frame><location>0 -0.3 0</location></PathPoint>
+    /// #       </objects></PathPointSet>
+    /// #       </GeometryPath>
+    /// #     </Thelen2003Muscle>
+    /// #   </objects></ForceSet>
+    /// # </Model></OpenSimDocument>"#;
+    /// let model = OsimModel::parse(xml, "pin.osim").unwrap();
+    /// let m = model.muscle("m", WrapPolicy::Refuse).unwrap();
+    /// // one sample sits mid-range; three span it, ends included
+    /// let mid = model.sample(&m, "ankle_angle", 1).unwrap();
+    /// assert_eq!(mid[0].q, 0.0);
+    /// let s = model.sample(&m, "ankle_angle", 3).unwrap();
+    /// assert_eq!(s.iter().map(|p| p.q).collect::<Vec<_>>(), [-1.0, 0.0, 1.0]);
+    /// // L² = a² + b² − 2ab sin q is longer at q = −1 than at 1, but r·L = ab cos q is even
+    /// let rl = |p: &myolattice::io::osim::PathSample| p.moment_arm * p.length;
+    /// assert!(s[0].length > s[2].length && (rl(&s[0]) - rl(&s[2])).abs() < 1e-9);
+    /// ```
     pub fn sample(
         &self,
         m: &OsimMuscle,
