@@ -40,6 +40,8 @@ cargo test --release --no-default-features --lib
 
 log "error messages do not print their own source (scripts/check-error-sources.py)"
 python3 scripts/check-error-sources.py
+log "every public type has an # Examples doctest (scripts/check-examples.py)"
+python3 scripts/check-examples.py
 
 log "build once (release, all targets and tests)"
 cargo build --release --all-targets

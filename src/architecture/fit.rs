@@ -67,7 +67,10 @@ pub struct FitResidual {
 /// // two control points along u cannot carry a cubic
 /// let err = fit_fibre_set(&set, [2, 4, 4], [3, 3, 3]).unwrap_err();
 /// assert!(matches!(err, ArchitectureFitError::Lattice { size: [2, 4, 4], .. }));
-/// assert!(err.to_string().starts_with("fit: lattice [2, 4, 4] with degrees [3, 3, 3]: knot vector u"));
+/// // the message says what failed, its sources why (printed once each by `error_chain`)
+/// assert_eq!(err.to_string(), "fit: lattice [2, 4, 4] with degrees [3, 3, 3]");
+/// let chain = myolattice::error_chain(&err);
+/// assert!(chain.starts_with("fit: lattice [2, 4, 4] with degrees [3, 3, 3]: knot vector u"), "{chain}");
 /// ```
 #[derive(Debug, thiserror::Error)]
 pub enum ArchitectureFitError {

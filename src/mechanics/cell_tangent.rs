@@ -47,7 +47,7 @@ type V3 = Vector3<f64>;
 /// few times in a contraction from rest to MVC, never in a steady state.
 pub const TANGENT_REFRESH: f64 = 0.02;
 
-/// Share of the cells' isotropic bulk bound ([`super::elements::cell_volume::corner_bound`])
+/// Share of the cells' isotropic bulk bound (`elements::cell_volume::corner_bound`)
 /// kept in the scalar part of the step matrix with the exact tangent: it covers the
 /// frozen gradient's error (at least [`TANGENT_REFRESH`], see there) and the Gauss–Newton
 /// tangent's neglected term K(J − 1)∇²det, whose relative size is |J − 1| (a few per cent

@@ -256,7 +256,19 @@ pub enum StepTangent {
     ExactCells,
 }
 
-/// The integrator's options.
+/// The integrator's options (`integrator:` in the mechanics YAML).
+///
+/// # Examples
+/// ```
+/// use myolattice::mechanics::{IntegratorConfig, MechanicsConfig, StepTangent};
+/// // the section is optional: its default is the scalar bound
+/// let c = MechanicsConfig::from_yaml_str("dt: 0.001\n", "<memory>").unwrap();
+/// assert_eq!(c.integrator, IntegratorConfig::default());
+/// assert_eq!(c.integrator.tangent, StepTangent::Bound);
+/// // unknown keys are refused, naming the section
+/// let e = MechanicsConfig::from_yaml_str("integrator: {tangnet: exact_cells}\n", "<memory>").unwrap_err();
+/// assert!(e.to_string().contains("tangnet"), "{e}");
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct IntegratorConfig {

@@ -188,7 +188,7 @@ pub const MOMENT_ARM_STEP: f64 = 1e-6;
 #[non_exhaustive]
 pub enum OsimError {
     /// The file could not be read.
-    #[error("{file}: {source}")]
+    #[error("{file}: cannot read")]
     Io {
         /// The file.
         file: String,
