@@ -58,7 +58,7 @@ pub fn run(args: ImportOsimArgs) -> Result<()> {
                     Ok(v) => json!({"name": name, "ok": true, "error": null, "muscle": v}),
                     Err(e) => json!({"name": name, "ok": false, "error": format!("{e:#}")}),
                 },
-                Err(e) => json!({"name": name, "ok": false, "error": e.to_string()}),
+                Err(e) => json!({"name": name, "ok": false, "error": myolattice::error_chain(&e)}),
             };
             rows.push(row);
         }
