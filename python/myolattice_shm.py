@@ -371,7 +371,17 @@ class ShmConsumer:
                     f"shm service {service_name!r} already has its maximum number of consumers"
                 ) from e
             raise
-        self.event = self.node.service_builder(name).event().open()
+        # The publisher creates its event service just after the frame service: a consumer that
+        # opened the frame service in between waits for it (bounded) instead of failing.
+        deadline = time.monotonic() + 2.0
+        while True:
+            try:
+                self.event = self.node.service_builder(name).event().open()
+                break
+            except iox2.EventOpenError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.005)
         self.listener = self.event.listener_builder().create()
         self.expected = expected
         self.model_info = model_info
