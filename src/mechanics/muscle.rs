@@ -138,7 +138,9 @@ pub enum MechanicsError {
         row: usize,
     },
     /// A checkpoint of another muscle: its shape differs.
-    #[error("checkpoint of {got:?} (points, groups, fibres) does not fit this muscle's {expected:?}")]
+    #[error(
+        "checkpoint of {got:?} (points, groups, fibres) does not fit this muscle's {expected:?}"
+    )]
     CheckpointShape {
         /// This muscle's points, excitation groups and fibres.
         expected: [usize; 3],

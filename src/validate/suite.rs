@@ -1003,7 +1003,10 @@ pub fn evaluate(m: &Measurements, os: &OpensimResult) -> Table {
     let rise = m.rise_rigid.as_ref().ok().and_then(|r| r.rise_time());
     let rise_fine = m.rise_rigid_fine.as_ref().ok().and_then(|r| r.rise_time());
     let note_of = |r: &Result<StepResponse, ProtocolError>| {
-        r.as_ref().err().map(|e| crate::error_chain(e)).unwrap_or_default()
+        r.as_ref()
+            .err()
+            .map(|e| crate::error_chain(e))
+            .unwrap_or_default()
     };
     let rigid_note = note_of(&m.rise_rigid);
     let step_note = [rigid_note.clone(), note_of(&m.rise_rigid_fine)]

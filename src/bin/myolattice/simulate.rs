@@ -474,7 +474,13 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
                 myolattice::bag::RecorderConfig::default(),
                 &groups,
             )
-            .map_err(|e| anyhow::anyhow!("cannot create bag {}: {}", dir.display(), myolattice::error_chain(&e)))?,
+            .map_err(|e| {
+                anyhow::anyhow!(
+                    "cannot create bag {}: {}",
+                    dir.display(),
+                    myolattice::error_chain(&e)
+                )
+            })?,
         ),
         None => None,
     };
@@ -486,13 +492,12 @@ fn run_inner(a: SimulateArgs) -> Result<()> {
             .as_ref()
             .map_or_else(|| "bundled:soleus".to_string(), |p| p.display().to_string());
         let info = myolattice::ros::model_info_of(&model, &muscle, source, 1.0 / muscle.dt(), 0.0);
-        r.record_model_info(&info)
-            .map_err(|e| {
-                anyhow::anyhow!(
-                    "cannot write model_info to the bag: {}",
-                    myolattice::error_chain(&e)
-                )
-            })?;
+        r.record_model_info(&info).map_err(|e| {
+            anyhow::anyhow!(
+                "cannot write model_info to the bag: {}",
+                myolattice::error_chain(&e)
+            )
+        })?;
     }
     let create = |name: &str| -> Result<Named> {
         let p = a.output.join(name);
