@@ -21,27 +21,7 @@ const TOPICS: [&str; 5] = [
 
 /// Run the binary with a bounded wait (kills it and panics after `limit`).
 fn run_bounded(args: &[&dyn AsRef<std::ffi::OsStr>], limit: Duration) -> Output {
-    let mut child = Command::new(BIN)
-        .args(args.iter().map(|a| a.as_ref()))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn myolattice");
-    let start = Instant::now();
-    loop {
-        if child.try_wait().unwrap().is_some() {
-            return child.wait_with_output().unwrap();
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!(
-                "myolattice {:?} did not finish within {limit:?}",
-                args.iter().map(|a| a.as_ref()).collect::<Vec<_>>()
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    run_bounded_cpu(args, limit).0
 }
 
 /// Like [`run_bounded`], and also the CPU time (user + system) the child itself used, from

@@ -317,21 +317,9 @@ impl Integrator {
         let grad_x = volume.gradient();
         let enabled = volume.enabled();
         let hk = h * h * volume.stiffness();
-        // g̃: the volume gradient without its known components; their share to the rhs
-        let mut s0 = 0.0;
-        for (f, &p) in att.free.iter().enumerate() {
-            let g = if enabled { grad_x[p] } else { V3::zeros() };
-            self.gf[f] = if att.slide_kind[p] != 0 {
-                s0 += g.dot(&e) * c_of(att.slide_kind[p]);
-                g - e * g.dot(&e)
-            } else {
-                g
-            };
-        }
-        if enabled && s0 != 0.0 {
-            for f in 0..att.free.len() {
-                self.rhs[f] -= self.gf[f] * (hk * s0);
-            }
+        self.reduce_volume_gradient(att, volume, &c_of);
+        if !enabled {
+            self.gf.iter_mut().for_each(|g| *g = V3::zeros());
         }
         let exact = self.exact.as_mut().expect("exact tangent");
         let driven = driven_kinematic.then_some(driven_velocity);
@@ -355,6 +343,35 @@ impl Integrator {
         }
     }
 
+    /// g̃ into `gf`: the volume gradient at the free points without its known components (a
+    /// sliding point's along the line of action); when the volume term acts, their share
+    /// moves to the right-hand side.
+    fn reduce_volume_gradient(
+        &mut self,
+        att: &Attachments,
+        volume: &GlobalVolume,
+        c_of: &dyn Fn(u8) -> f64,
+    ) {
+        let e = att.line_of_action;
+        let grad_x = volume.gradient();
+        let mut s0 = 0.0;
+        for (f, &p) in att.free.iter().enumerate() {
+            let g = grad_x[p];
+            self.gf[f] = if att.slide_kind[p] != 0 {
+                s0 += g.dot(&e) * c_of(att.slide_kind[p]);
+                g - e * g.dot(&e)
+            } else {
+                g
+            };
+        }
+        if volume.enabled() {
+            let hk = self.h * self.h * volume.stiffness();
+            for f in 0..att.free.len() {
+                self.rhs[f] -= self.gf[f] * (hk * s0);
+            }
+        }
+    }
+
     /// The implicit solve with sliding attachments: across the line of action with the full
     /// band, along it with the band whose sliding rows are known (their velocity `c`), the
     /// rank-one volume term through Sherman–Morrison on the combined operator.
@@ -369,24 +386,9 @@ impl Integrator {
             }
         };
         let grad_x = volume.gradient();
-        // g̃: the volume gradient without its known components
         let enabled = volume.enabled();
         let hk = h * h * volume.stiffness();
-        let mut s0 = 0.0;
-        for (f, &p) in att.free.iter().enumerate() {
-            let g = grad_x[p];
-            self.gf[f] = if att.slide_kind[p] != 0 {
-                s0 += g.dot(&e) * c_of(att.slide_kind[p]);
-                g - e * g.dot(&e)
-            } else {
-                g
-            };
-        }
-        if enabled {
-            for f in 0..att.free.len() {
-                self.rhs[f] -= self.gf[f] * (hk * s0);
-            }
-        }
+        self.reduce_volume_gradient(att, volume, &c_of);
         self.rhs_along.copy_from_slice(&self.rhs);
         self.gf_along.copy_from_slice(&self.gf);
         // known velocities move to the right-hand side of their neighbours (along e only)
